@@ -1,0 +1,145 @@
+"""Clamped uniform B-splines evaluated for a whole population with one matrix product.
+
+The control polygon of an individual is ``S, P1..Pn, G`` (report Fig. 5, Eq. 3). A
+clamped knot vector makes the curve start at S and end at G. The basis matrix
+``B: (n_samples, n_ctrl)`` comes from `scipy.interpolate.BSpline.design_matrix` and is
+cached per sample count, so decoding ``(n_pop, n_ctrl, 2)`` control points is
+``B @ ctrl`` -> ``(n_pop, n_samples, 2)``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+
+def effective_degree(n_ctrl: int, degree: int) -> int:
+    """A B-spline of ``n_ctrl`` control points has degree at most ``n_ctrl - 1``."""
+    return max(1, min(int(degree), n_ctrl - 1))
+
+
+def clamped_knots(n_ctrl: int, degree: int) -> np.ndarray:
+    """Clamped uniform knot vector on [0, 1], length ``n_ctrl + degree + 1``."""
+    k = effective_degree(n_ctrl, degree)
+    inner = np.linspace(0.0, 1.0, n_ctrl - k + 1)
+    return np.concatenate([np.zeros(k), inner, np.ones(k)])
+
+
+def greville(n_ctrl: int, degree: int) -> np.ndarray:
+    """Greville abscissae ``(n_ctrl,)`` in [0, 1]: control points spaced along a line in
+    these proportions make the curve trace the line at uniform parameter speed."""
+    k = effective_degree(n_ctrl, degree)
+    t = clamped_knots(n_ctrl, k)
+    return np.array([t[i + 1 : i + k + 1].mean() for i in range(n_ctrl)])
+
+
+@lru_cache(maxsize=128)
+def basis_matrix(n_ctrl: int, degree: int, n_samples: int) -> np.ndarray:
+    """``(n_samples, n_ctrl)`` basis at uniformly spaced parameters in [0, 1]; each row sums to 1."""
+    k = effective_degree(n_ctrl, degree)
+    t = clamped_knots(n_ctrl, k)
+    u = np.linspace(0.0, 1.0, n_samples)
+    B = BSpline.design_matrix(u, t, k).toarray()
+    B.setflags(write=False)
+    return B
+
+
+@lru_cache(maxsize=64)
+def derivative_scale(n_ctrl: int, degree: int) -> np.ndarray:
+    """``(n_ctrl - 1,)`` factors ``k / (t[i+k+1] - t[i+1])``: the derivative curve's
+    control points are ``scale[i] * (P[i+1] - P[i])``, and by the convex-hull property
+    the parameter speed never exceeds the largest of their norms."""
+    k = effective_degree(n_ctrl, degree)
+    t = clamped_knots(n_ctrl, k)
+    i = np.arange(n_ctrl - 1)
+    out = k / (t[i + k + 1] - t[i + 1])
+    out.setflags(write=False)
+    return out
+
+
+def samples_needed(ctrl: np.ndarray, degree: int, max_step: float) -> np.ndarray:
+    """``(n_pop,)`` sample counts guaranteeing consecutive samples at most ``max_step``
+    apart, from the parameter-speed bound (uniform parameters on [0, 1])."""
+    d = np.diff(ctrl, axis=1)
+    speed = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2) * derivative_scale(ctrl.shape[1], degree)
+    return np.ceil(speed.max(axis=1) / max_step).astype(np.int64) + 1
+
+
+def span_speeds(ctrl: np.ndarray, degree: int) -> np.ndarray:
+    """``(n_pop, n_spans)`` upper bounds of the parameter speed on each knot span: the
+    largest derivative control point active there (``degree`` of them per span)."""
+    n_ctrl = ctrl.shape[1]
+    k = effective_degree(n_ctrl, degree)
+    d = np.diff(ctrl, axis=1)
+    q = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2) * derivative_scale(n_ctrl, k)
+    n_spans = n_ctrl - k
+    win = np.lib.stride_tricks.sliding_window_view(q, k, axis=1)[:, :n_spans]
+    return win.max(axis=2)
+
+
+@lru_cache(maxsize=4096)
+def _span_block(n_ctrl: int, degree: int, span: int, n: int, last: bool) -> np.ndarray:
+    k = effective_degree(n_ctrl, degree)
+    t = clamped_knots(n_ctrl, k)
+    lo, hi = t[k + span], t[k + span + 1]
+    u = np.linspace(lo, hi, n + 1)
+    if not last:
+        u = u[:-1]
+    B = BSpline.design_matrix(u, t, k).toarray()
+    B.setflags(write=False)
+    return B
+
+
+def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarray:
+    """Basis ``(M, n_ctrl)`` at parameters spaced uniformly within each knot span, with
+    ``per_span[j]`` intervals on span j (M = sum + 1). Blocks are cached per span and
+    count, so a new combination costs one stacking."""
+    last = len(per_span) - 1
+    return np.vstack([_span_block(n_ctrl, degree, j, int(n), j == last) for j, n in enumerate(per_span)])
+
+
+def span_counts(speeds: np.ndarray, max_step: float) -> tuple[int, ...]:
+    """Intervals per span so that ``speed * span width / intervals <= max_step`` for the
+    largest speed bound on each span ``(n_spans,)``; rounded up the `bucket` ladder."""
+    n_spans = speeds.shape[-1]
+    need = np.ceil(speeds / n_spans / max_step).astype(np.int64)
+    return tuple(int(v) for v in ladder(np.maximum(need, 1)))
+
+
+def ladder(n: np.ndarray) -> np.ndarray:
+    """Round positive counts up a ladder of ratio 2**(1/4) (1, 2, 3, 4, 5, 6, 7, 8, 10, ...)."""
+    n = np.asarray(n, float)
+    k = np.ceil(4.0 * np.log2(np.maximum(n, 1.0)) - 1e-9)
+    return np.maximum(np.ceil(2.0 ** (k / 4.0) - 1e-9), n).astype(np.int64)
+
+
+def bucket(n: np.ndarray | float) -> np.ndarray:
+    """Round sample counts up a ladder of ratio 2**(1/4) (16, 20, 23, 27, 32, ...), so a
+    population needs only a few cached basis matrices and wastes at most 19 %."""
+    k = np.ceil(4.0 * np.log2(np.maximum(np.asarray(n, float), 16.0)) - 1e-9)
+    return np.ceil(2.0 ** (k / 4.0)).astype(np.int64)
+
+
+def control_polygon(start_xy: np.ndarray, goal_xy: np.ndarray, genes: np.ndarray) -> np.ndarray:
+    """Genes ``(n_pop, 2n)`` [m] -> control points ``(n_pop, n + 2, 2)`` [m] with S and G fixed."""
+    g = np.asarray(genes, float)
+    n_pop = g.shape[0]
+    inner = g.reshape(n_pop, -1, 2)
+    s = np.broadcast_to(np.asarray(start_xy, float), (n_pop, 1, 2))
+    e = np.broadcast_to(np.asarray(goal_xy, float), (n_pop, 1, 2))
+    return np.concatenate([s, inner, e], axis=1)
+
+
+def evaluate(ctrl: np.ndarray, degree: int, n_samples: int) -> np.ndarray:
+    """Spline samples ``(n_pop, n_samples, 2)`` of control points ``(n_pop, n_ctrl, 2)``."""
+    B = basis_matrix(ctrl.shape[1], degree, n_samples)
+    return np.matmul(B, ctrl)
+
+
+def sample_dense_enough(ctrl: np.ndarray, degree: int, max_step_m: float) -> np.ndarray:
+    """Samples ``(n_pop, M, 2)`` of every individual with consecutive points at most
+    ``max_step_m`` apart (M from the speed bound of the neediest individual)."""
+    m = int(bucket(samples_needed(ctrl, degree, max_step_m).max()))
+    return evaluate(ctrl, degree, m + 1)

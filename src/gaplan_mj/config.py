@@ -1,0 +1,319 @@
+"""Scenario files (CONTRACT §2): read, override, validate once, and hand on typed values.
+
+Everything below this module trusts its inputs; everything wrong with a scenario is
+raised here as one `ConfigError` line naming the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .exceptions import ConfigError
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Rate = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MapConfig(_Strict):
+    """Where the occupancy grid comes from (`file` or inline `grid`)."""
+
+    file: str | None = None
+    grid: list[str] | None = None
+    resolution: Positive | None = None
+    origin: tuple[Finite, Finite] | None = None
+    unknown: Literal["blocked", "free"] = "blocked"
+    representation: Literal["auto", "dense", "sparse"] = "auto"
+    max_memory_mb: Positive | None = 4096.0
+    # plain-image reading rules (ROS map_server's, with its defaults)
+    negate: Literal[0, 1] = 0
+    occupied_thresh: Rate = 0.65
+    free_thresh: Rate = 0.196
+    mode: Literal["trinary", "scale", "raw"] = "trinary"
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.file is None) == (self.grid is None):
+            raise ValueError("give exactly one of 'file' or 'grid'")
+        if self.grid is not None and self.resolution is None:
+            raise ValueError("an inline grid needs 'resolution' in metres per cell")
+        return self
+
+
+class RobotConfig(_Strict):
+    model: Literal["amigobot"] = "amigobot"
+    margin: NonNeg = 0.03
+
+
+class PlannerConfig(_Strict):
+    """The GA. Unset keys come from the preset (`default` or `seed`)."""
+
+    preset: Literal["default", "seed"] = "default"
+    seed: int = 1
+    population: Annotated[int, Field(ge=2)] = 40
+    waypoints: Annotated[int, Field(ge=1, le=200)] = 5
+    crossover_rate: Rate = 0.8
+    mutation_rate: Rate = 0.1
+    tournament_size: Annotated[int, Field(ge=1)] = 2
+    mutation_width: Positive = 0.5
+    mutation_width_m: Positive | None = None
+    mutation_decay: Annotated[float, Field(gt=0.0, le=1.0)] = 1.0
+    max_generations: Annotated[int, Field(ge=1)] = 300
+    min_generations: Annotated[int, Field(ge=0)] = 100
+    selection: Literal["tournament", "roulette", "rank"] = "tournament"
+    crossover: Literal["single_point", "blend", "sbx", "arithmetic"] = "single_point"
+    mutation: Literal["uniform", "gaussian", "nonuniform"] = "uniform"
+    elitism: Annotated[int, Field(ge=0)] = 0
+    blx_alpha: NonNeg = 0.5
+    sbx_eta: Positive = 15.0
+    nonuniform_b: Positive = 2.0
+    degree: Annotated[int, Field(ge=1, le=5)] = 3
+    stall_generations: Annotated[int, Field(ge=1)] = 20
+    tolerance: NonNeg = 1e-4
+    time_budget_s: Positive | None = None
+    init: Literal["random", "routes"] = "random"
+    init_budget: Annotated[int, Field(ge=1)] = 20000
+    route_fraction: Rate = 0.5
+    route_jitter_m: NonNeg = 0.05
+    grow_waypoints: bool = False
+    max_waypoints: Annotated[int, Field(ge=1, le=200)] = 40
+    clearance_weight: NonNeg = 0.0
+    clearance_target_m: NonNeg = 0.1
+    curvature_weight: NonNeg = 0.0
+
+    @model_validator(mode="after")
+    def _generations(self):
+        if self.max_generations < self.min_generations:
+            raise ValueError(
+                f"max_generations ({self.max_generations}) is below min_generations ({self.min_generations})"
+            )
+        if self.tournament_size > self.population:
+            raise ValueError(f"tournament_size ({self.tournament_size}) exceeds population ({self.population})")
+        if self.elitism >= self.population:
+            raise ValueError(f"elitism ({self.elitism}) must be below population ({self.population})")
+        return self
+
+
+#: The report's Table 2, literally (mutation_width in cells, as the report's genes are cells).
+SEED_PRESET: dict[str, Any] = {
+    "population": 40, "waypoints": 5, "crossover_rate": 0.8, "mutation_rate": 0.1,
+    "tournament_size": 2, "mutation_width": 0.5, "max_generations": 300, "min_generations": 100,
+    "selection": "tournament", "crossover": "single_point", "mutation": "uniform", "elitism": 0,
+    "init": "random", "grow_waypoints": False, "stall_generations": 20, "tolerance": 1e-4,
+    "mutation_width_m": None, "mutation_decay": 1.0,
+}
+#: The project's best measured settings (README, "Presets").
+DEFAULT_PRESET: dict[str, Any] = {
+    "population": 48, "waypoints": 5, "crossover_rate": 0.9, "mutation_rate": 0.25,
+    "tournament_size": 3, "mutation_width": 0.5, "max_generations": 150, "min_generations": 25,
+    "selection": "tournament", "crossover": "sbx", "mutation": "gaussian", "elitism": 2,
+    "init": "routes", "grow_waypoints": True, "stall_generations": 10, "tolerance": 1e-3,
+    "mutation_width_m": 0.08, "mutation_decay": 0.05, "route_fraction": 1.0, "route_jitter_m": 0.05,
+}
+PRESETS = {"seed": SEED_PRESET, "default": DEFAULT_PRESET}
+
+
+class ControllerConfig(_Strict):
+    type: Literal["pid", "p_leader"] = "pid"
+    lc: Finite = 10.0
+    rc: Finite = 0.5
+    pose_source: Literal["odometry", "truth"] = "odometry"
+    replan_distance: Positive = 0.3
+    # crosstrack/heading PID (gains per README "Controllers")
+    kp_crosstrack: NonNeg = 4.0
+    ki_crosstrack: NonNeg = 0.5
+    kd_crosstrack: NonNeg = 0.4
+    kp_heading: NonNeg = 3.0
+    kp_along: NonNeg = 1.5
+    ghost_lead_m: NonNeg = 0.05
+    # inner wheel-speed loop [N m / (rad/s)], [N m / rad], [N m s / rad]
+    wheel_kp: NonNeg = 0.6
+    wheel_ki: NonNeg = 6.0
+    wheel_kd: NonNeg = 0.0
+    max_speed: Positive = 0.75
+    max_rot_speed: Positive = 0.87
+    accel: Positive = 0.3
+    decel: Positive = 0.75
+    max_lat_accel: Positive = 0.3
+
+
+class SimConfig(_Strict):
+    max_time: Positive = 120.0
+    goal_tolerance: Positive = 0.05
+    timestep: Annotated[float, Field(gt=0.0, le=0.05, allow_inf_nan=False)] = 0.002
+    log_hz: Annotated[float, Field(gt=0.0, le=500.0)] = 50.0
+    stop_speed: Positive = 0.02
+
+
+class PushConfig(_Strict):
+    time_s: NonNeg = 5.0
+    impulse_Ns: tuple[Finite, Finite] = (0.0, 2.0)
+
+
+class FaultsConfig(_Strict):
+    odometry_error: NonNeg = 0.0
+    wheel_radius_error: Annotated[float, Field(gt=-0.5, lt=0.5, allow_inf_nan=False)] = 0.0
+    floor_friction: Positive | None = None
+    push: PushConfig | None = None
+    sonar_noise_m: NonNeg = 0.0
+
+
+class Scenario(_Strict):
+    name: str
+    map: MapConfig
+    units: Literal["cells", "metres"] = "cells"
+    start: tuple[Finite, Finite]
+    goal: tuple[Finite, Finite]
+    start_yaw_deg: Finite | None = None
+    robot: RobotConfig = RobotConfig()
+    planner: PlannerConfig = PlannerConfig()
+    controller: ControllerConfig = ControllerConfig()
+    sim: SimConfig = SimConfig()
+    faults: FaultsConfig = FaultsConfig()
+    #: Folder the scenario's relative paths are resolved against (not a YAML key).
+    base_dir: str = Field(default=".", exclude=True)
+    source: str = Field(default="<memory>", exclude=True)
+
+    @field_validator("map", mode="before")
+    @classmethod
+    def _map_shorthand(cls, v):
+        return {"file": v} if isinstance(v, str) else v
+
+    def map_path(self) -> Path | None:
+        return None if self.map.file is None else (Path(self.base_dir) / self.map.file)
+
+
+_SUBMODELS: dict[str, type[BaseModel]] = {
+    "map": MapConfig, "robot": RobotConfig, "planner": PlannerConfig,
+    "controller": ControllerConfig, "sim": SimConfig, "faults": FaultsConfig,
+}
+_INTERNAL = {"base_dir", "source"}
+
+
+def _did_you_mean(key: str, options: list[str]) -> str:
+    m = difflib.get_close_matches(key, options, n=1, cutoff=0.6)
+    return f" (did you mean '{m[0]}'?)" if m else f"; valid keys: {', '.join(sorted(options))}"
+
+
+def _check_keys(raw: dict, model: type[BaseModel], where: str, prefix: str) -> None:
+    fields = [k for k in model.model_fields if k not in _INTERNAL]
+    for key, value in raw.items():
+        if not isinstance(key, str) or key not in fields:
+            raise ConfigError(f"{where}: {prefix}{key}: unknown key{_did_you_mean(str(key), fields)}")
+        if model is Scenario and key in _SUBMODELS and isinstance(value, dict):
+            _check_keys(value, _SUBMODELS[key], where, f"{key}.")
+        if model is FaultsConfig and key == "push" and isinstance(value, dict):
+            _check_keys(value, PushConfig, where, f"{prefix}push.")
+
+
+def apply_override(raw: dict, assignment: str, where: str = "--set") -> None:
+    """Apply ``KEY=VALUE`` (dotted key, YAML value) to the raw scenario mapping in place."""
+    key, sep, text = assignment.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"{where}: {assignment!r} is not KEY=VALUE, e.g. --set planner.population=80")
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        value = text
+    parts = key.strip().split(".")
+    node = raw
+    for i, part in enumerate(parts[:-1]):
+        nxt = node.get(part)
+        if part == "map" and isinstance(nxt, str):
+            nxt = node[part] = {"file": nxt}
+        if nxt is None:
+            nxt = node[part] = {}
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"{where}: {'.'.join(parts[: i + 1])} is {nxt!r}, not a section; cannot set {key}")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def _format_loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("function-after", "tuple", "list") or str(part).startswith("function-"):
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _resolve_value(raw: dict, loc: tuple) -> Any:
+    node: Any = raw
+    for part in loc:
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
+
+
+def parse_scenario(raw: Any, *, source: str = "<memory>", base_dir: str | Path = ".", overrides: list[str] | tuple = ()) -> Scenario:
+    """Validate a raw scenario mapping (after ``--set`` overrides) into a `Scenario`."""
+    where = source
+    if raw is None:
+        raise ConfigError(f"{where}: the scenario is empty; it needs at least 'map', 'start' and 'goal'")
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: the scenario must be a YAML mapping of keys, got a {type(raw).__name__}")
+    raw = copy.deepcopy(raw)
+    for ov in overrides:
+        apply_override(raw, ov)
+    _check_keys(raw, Scenario, where, "")
+    for req in ("map", "start", "goal"):
+        if req not in raw:
+            raise ConfigError(f"{where}: {req}: missing; a scenario needs 'map', 'start' and 'goal'")
+    raw.setdefault("name", Path(source).stem if source != "<memory>" else "scenario")
+    planner = raw.get("planner") or {}
+    if not isinstance(planner, dict):
+        raise ConfigError(f"{where}: planner: {planner!r} must be a mapping of planner keys")
+    preset = planner.get("preset", "default")
+    if preset not in PRESETS:
+        raise ConfigError(f"{where}: planner.preset: {preset!r} is not one of {sorted(PRESETS)}")
+    raw["planner"] = {**PRESETS[preset], **planner}
+    try:
+        return Scenario(**raw, base_dir=str(base_dir), source=source)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = tuple(err.get("loc", ()))
+        key = _format_loc(loc) or "(top level)"
+        value = err.get("input", _resolve_value(raw, loc))
+        msg = err.get("msg", "invalid").replace("Value error, ", "")
+        shown = repr(value)
+        if len(shown) > 60:
+            shown = shown[:57] + "..."
+        raise ConfigError(f"{where}: {key}: {msg} (got {shown})") from None
+
+
+def load_scenario(path: str | Path, overrides: list[str] | tuple = ()) -> Scenario:
+    """Read and validate a scenario file; relative paths resolve against its folder."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: scenario file does not exist")
+    text = p.read_text(errors="replace")
+    if not text.strip():
+        raise ConfigError(f"{p}: the scenario file is empty; it needs at least 'map', 'start' and 'goal'")
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        first = str(exc).replace("\n", " ")
+        raise ConfigError(f"{p}: not valid YAML ({first[:160]})") from None
+    return parse_scenario(raw, source=str(p), base_dir=p.parent, overrides=overrides)
+
+
+def finite_pair(v) -> bool:
+    return len(v) == 2 and all(math.isfinite(float(x)) for x in v)

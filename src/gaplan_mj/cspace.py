@@ -1,0 +1,272 @@
+"""Configuration space of a disc robot on an occupancy grid.
+
+A continuous point is *free* iff a disc of radius ``radius_m`` centred there overlaps
+no blocked cell square and stays inside the map (the map's outside counts as blocked).
+
+Two representations answer the continuous queries, as the report weighs in §4.3:
+
+* ``dense``: the exact distance to the blocked region sampled on a lattice at a third
+  of a cell (``SUBCELL``) and read at the nearest node. At lattice nodes the value is
+  exact — the nearest point of a union of axis-aligned unit squares to a lattice node
+  is itself a lattice node on a square's boundary, so an EDT over those nodes is exact —
+  and a query is off by at most half a lattice diagonal, ``0.236`` of a cell.
+* ``sparse``: a ``cKDTree`` over the centres of obstacle-boundary cells and a 1-byte
+  grid of blocked cells; the distance to the nearest boundary square is exact for the
+  squares looked at and off by at most ``(sqrt(2)-1)/2 = 0.207`` of a cell otherwise.
+
+Independently, `CSpace.free_cells` holds, exactly, which *cell centres* are free (a
+disc dilation of the blocked cells) and `CSpace.labels` its 4-connected components:
+that is what proves "no path" in bounded time and what grid searches run on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .exceptions import ConfigError
+from .maps import OccupancyGrid
+
+#: Lattice nodes per cell edge in the dense representation (error <= sqrt(2)/2/3 cell).
+SUBCELL = 3
+#: Above this many lattice nodes ``auto`` chooses ``sparse`` (80 MB of float32).
+DENSE_MAX_NODES = 20_000_000
+#: Touching is allowed: overlap means closer than the radius by more than this [m].
+EPS_M = 1e-9
+ARIA_ROBOT_RADIUS_M = 0.18
+
+
+def disc_offsets_halfwidths(radius_cells: float) -> dict[int, int]:
+    """For a disc of ``radius_cells`` at a cell centre: row offset ``dy`` -> the largest
+    column offset ``|dx|`` whose cell square the disc overlaps (strictly)."""
+    out: dict[int, int] = {}
+    r2 = radius_cells * radius_cells
+    dy_max = int(math.floor(radius_cells + 0.5)) + 1
+    for dy in range(-dy_max, dy_max + 1):
+        ey = max(0.0, abs(dy) - 0.5)
+        rem = r2 - ey * ey
+        if rem <= 1e-9:
+            continue
+        # (dx - 0.5)^2 < rem  <=>  dx < 0.5 + sqrt(rem)
+        w = int(math.ceil(0.5 + math.sqrt(rem) - 1e-9)) - 1
+        out[dy] = max(w, 0)
+    return out
+
+
+def dilate_disc(blocked: np.ndarray, radius_cells: float) -> np.ndarray:
+    """Cells whose centre's disc of ``radius_cells`` overlaps a blocked square.
+
+    Done as a union of row-shifted running maxima (van Herk filters), O(rows of the
+    disc x cells), far cheaper than an EDT on large maps. Outside the array is free;
+    pad first to make it blocked.
+    """
+    halfw = disc_offsets_halfwidths(radius_cells)
+    b = blocked.astype(np.uint8)
+    h, _ = b.shape
+    out = np.zeros(b.shape, dtype=bool)
+    rows_by_w: dict[int, np.ndarray] = {}
+    for dy, w in halfw.items():
+        if w not in rows_by_w:
+            rows_by_w[w] = ndimage.maximum_filter1d(b, size=2 * w + 1, axis=1, mode="constant", cval=0).astype(bool)
+        d = rows_by_w[w]
+        # out[y] |= d[y + dy]
+        if dy >= 0:
+            out[: h - dy] |= d[dy:]
+        else:
+            out[-dy:] |= d[: h + dy]
+    return out
+
+
+@dataclass(frozen=True)
+class CSpaceStats:
+    representation: str
+    nbytes: int
+    build_time_s: float
+    free_cells: int
+    components: int
+
+
+class CSpace:
+    """The free configuration space of a disc robot on ``grid``.
+
+    Args:
+        grid: The occupancy grid.
+        radius_m: Disc radius in [m] (ARIA's RobotRadius plus the margin).
+        representation: ``auto`` | ``dense`` | ``sparse``.
+        max_memory_mb: Refuse (with a `ConfigError`) to build a representation whose
+            estimated size is larger than this.
+    """
+
+    def __init__(self, grid: OccupancyGrid, radius_m: float, representation: str = "auto", max_memory_mb: float | None = None):
+        import time
+
+        t0 = time.perf_counter()
+        if representation not in ("auto", "dense", "sparse"):
+            raise ConfigError(f"map.representation: {representation!r} is not one of 'auto', 'dense', 'sparse'")
+        self.grid = grid
+        self.radius_m = float(radius_m)
+        self.resolution_m = grid.resolution_m
+        h, w = grid.height, grid.width
+        n_nodes = (SUBCELL * (h + 2) + 1) * (SUBCELL * (w + 2) + 1)
+        if representation == "auto":
+            representation = "dense" if n_nodes <= DENSE_MAX_NODES else "sparse"
+        self.representation = representation
+        est = self._estimate_bytes(n_nodes, h, w)
+        if max_memory_mb is not None and est > max_memory_mb * 2**20:
+            raise ConfigError(
+                f"{grid.source}: a {w} x {h} map needs about {est / 2**20:.0f} MB for the {representation} C-space, "
+                f"over map.max_memory_mb = {max_memory_mb:g}; use representation: sparse, a coarser map, or raise the budget"
+            )
+        blocked = grid.blocked
+        # One ring of blocked cells stands for the outside of the map.
+        self._blocked_pad = np.pad(blocked, 1, constant_values=True)
+        self._origin_pad = np.asarray(grid.origin_xy_m, float) - grid.resolution_m
+        self._build_free_cells()
+        if representation == "dense":
+            self._build_dense()
+        else:
+            self._build_sparse()
+        self.build_time_s = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ builders
+
+    def _estimate_bytes(self, n_nodes: int, h: int, w: int) -> int:
+        cells = (h + 2) * (w + 2)
+        common = cells * (1 + 1 + 4)  # blocked pad, free cells, labels
+        if self.representation == "dense":
+            return common + n_nodes * (4 + 1) + SUBCELL**2 * cells
+        return common + int(0.2 * cells) * 40
+
+    def _build_free_cells(self) -> None:
+        r_cells = self.radius_m / self.resolution_m
+        pad = int(math.ceil(r_cells)) + 1
+        b = np.pad(self.grid.blocked, pad, constant_values=True)
+        hit = dilate_disc(b, r_cells - EPS_M / self.resolution_m)
+        self.free_cells = ~hit[pad:-pad, pad:-pad]
+        four = ndimage.generate_binary_structure(2, 1)
+        self.labels, self.n_components = ndimage.label(self.free_cells, structure=four)
+        self.labels = self.labels.astype(np.int32)
+
+    def _build_dense(self) -> None:
+        s = SUBCELL
+        fine = np.repeat(np.repeat(self._blocked_pad, s, axis=0), s, axis=1)
+        bp = np.pad(fine, 1, constant_values=False)
+        # A node is on a blocked square iff one of the four sub-squares around it is blocked.
+        marked = bp[:-1, :-1] | bp[1:, :-1] | bp[:-1, 1:] | bp[1:, 1:]
+        self._node_m = self.resolution_m / s
+        self._field = (ndimage.distance_transform_edt(~marked) * self._node_m).astype(np.float32)
+        self._inv_node = 1.0 / self._node_m
+
+    def _build_sparse(self) -> None:
+        b = self._blocked_pad
+        inner = np.zeros_like(b)
+        # boundary = blocked with a free 4-neighbour; the outer ring needs no outward check
+        nb_free = np.zeros_like(b)
+        nb_free[1:] |= ~b[:-1]
+        nb_free[:-1] |= ~b[1:]
+        nb_free[:, 1:] |= ~b[:, :-1]
+        nb_free[:, :-1] |= ~b[:, 1:]
+        boundary = b & nb_free
+        del inner
+        rows, cols = np.nonzero(boundary)
+        h = self.resolution_m
+        centres = self._origin_pad + (np.column_stack([cols, rows]) + 0.5) * h
+        if len(centres) == 0:  # an all-blocked map: every query is in collision
+            centres = self._origin_pad[None, :] + 0.5 * h
+        self._tree = cKDTree(centres)
+        self._centres = centres
+        self._k = int(min(4, len(centres)))
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def nbytes(self) -> int:
+        n = self._blocked_pad.nbytes + self.free_cells.nbytes + self.labels.nbytes
+        if self.representation == "dense":
+            n += self._field.nbytes
+        else:
+            # cKDTree keeps its own copy of the data plus an index array and nodes.
+            n += self._centres.nbytes * 2 + self._centres.shape[0] * 8 + self._tree.size * 64
+        return int(n)
+
+    def stats(self) -> CSpaceStats:
+        return CSpaceStats(self.representation, self.nbytes, self.build_time_s, int(self.free_cells.sum()), int(self.n_components))
+
+    def clearance(self, xy_m: np.ndarray) -> np.ndarray:
+        """Distance in [m] from each point ``(N, 2)`` to the nearest blocked cell square
+        or the map's outside; 0 inside them. Returns ``(N,)`` float32/float64."""
+        p = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
+        if self.representation == "dense":
+            f = self._field
+            q = (p - self._origin_pad) * self._inv_node
+            ix = np.rint(q[:, 0]).astype(np.intp)
+            iy = np.rint(q[:, 1]).astype(np.intp)
+            np.clip(ix, 0, f.shape[1] - 1, out=ix)
+            np.clip(iy, 0, f.shape[0] - 1, out=iy)
+            return f[iy, ix]
+        return self._clearance_sparse(p)
+
+    def _clearance_sparse(self, p: np.ndarray) -> np.ndarray:
+        h = self.resolution_m
+        _, idx = self._tree.query(p, k=self._k)
+        idx = idx.reshape(len(p), -1)
+        c = self._centres[idx]  # (N, k, 2)
+        e = np.maximum(np.abs(p[:, None, :] - c) - 0.5 * h, 0.0)
+        d = np.sqrt((e * e).sum(axis=2)).min(axis=1)
+        cell = np.floor((p - self._origin_pad) / h).astype(np.intp)
+        bh, bw = self._blocked_pad.shape
+        inside = (cell[:, 0] >= 0) & (cell[:, 0] < bw) & (cell[:, 1] >= 0) & (cell[:, 1] < bh)
+        in_block = np.ones(len(p), bool)
+        in_block[inside] = self._blocked_pad[cell[inside, 1], cell[inside, 0]]
+        d[in_block] = 0.0
+        return d
+
+    def lattice(self) -> tuple[np.ndarray, np.ndarray, float, int] | None:
+        """For the dense representation: ``(field_flat [m], origin [m], node size [m],
+        row length)`` so that a caller holding points already in lattice units can
+        read clearance with one gather. None for ``sparse``."""
+        if self.representation != "dense":
+            return None
+        return self._field.ravel(), self._origin_pad, self._node_m, self._field.shape[1]
+
+    def is_free(self, xy_m: np.ndarray) -> np.ndarray:
+        """``(N,)`` bool: the disc at each point ``(N, 2)`` [m] overlaps nothing blocked."""
+        return self.clearance(xy_m) >= self.radius_m - EPS_M
+
+    # ------------------------------------------------------------------ reachability
+
+    def cell_of(self, xy_m: np.ndarray) -> np.ndarray:
+        return self.grid.world_to_cell(xy_m)
+
+    def component_of(self, xy_m) -> set[int]:
+        """Labels of the free-cell components the point can step into directly: its own
+        cell, or a free 8-neighbour cell whose centre is joined to the point by a free
+        segment (for points whose own cell centre is not free)."""
+        p = np.asarray(xy_m, float).reshape(2)
+        cx, cy = self.cell_of(p)
+        h, w = self.free_cells.shape
+        out: set[int] = set()
+        if 0 <= cx < w and 0 <= cy < h and self.free_cells[cy, cx]:
+            return {int(self.labels[cy, cx])}
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                x, y = cx + dx, cy + dy
+                if 0 <= x < w and 0 <= y < h and self.free_cells[y, x]:
+                    c = self.grid.cell_to_world(np.array([x, y]))
+                    seg = p + np.linspace(0, 1, 16)[:, None] * (c - p)
+                    if self.is_free(seg).all():
+                        out.add(int(self.labels[y, x]))
+        return out
+
+    def connected(self, a_xy_m, b_xy_m) -> bool:
+        """Whether two free points lie in one component of the free C-space (at cell
+        resolution: a passage narrower than one cell between free centres counts as closed)."""
+        return bool(self.component_of(a_xy_m) & self.component_of(b_xy_m))
+
+
+def robot_radius_m(margin_m: float) -> float:
+    return ARIA_ROBOT_RADIUS_M + float(margin_m)

@@ -1,0 +1,445 @@
+"""The GA path planner with B-spline smoothing in the loop (report §5.1, §6.1-6.2).
+
+A chromosome is ``2n`` reals: waypoints ``P1..Pn`` in world metres (start and goal are
+not genes). The control polygon ``S, P1..Pn, G`` is decoded into a clamped B-spline and
+the fitness of Eq. 2 is measured on its samples:
+
+    F = PL + alpha * (samples in collision)
+
+with ``alpha = (n + 1) * map diagonal``: no feasible spline can be longer than its
+control polygon, whose ``n + 1`` segments each fit in the map, so every infeasible
+individual ranks below every feasible one. Fitness is reported in cells, the report's
+unit; inside, everything is metres.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import bspline, routing
+from .config import PlannerConfig
+from .cspace import EPS_M
+from .ga import GAConfig, run_ga
+from .problem import PlanningProblem
+
+
+@dataclass
+class PlanResult:
+    """What the planner returns (CONTRACT §3 ``plan``). Fitness values are in cells."""
+
+    status: str  # planned | no_path | plan_failed
+    feasible: bool
+    message: str
+    stop_reason: str
+    waypoints_xy_m: np.ndarray  # (n, 2)
+    path_xy_m: np.ndarray  # (M, 2) spline samples, start to goal
+    fitness: float
+    length_m: float
+    min_clearance_m: float
+    collisions: int
+    generations: int
+    evaluations: int
+    time_s: float
+    n_waypoints: int
+    degree: int
+    alpha_cells: float
+    history: dict[str, np.ndarray] = field(default_factory=dict)
+    #: genes of the whole population per recorded generation, for the recording
+    population_genes: list[tuple[int, np.ndarray]] = field(default_factory=list)
+    routes_xy_m: list[np.ndarray] = field(default_factory=list)
+    tried: list[str] = field(default_factory=list)
+
+    @property
+    def control_xy_m(self) -> np.ndarray:
+        return self.waypoints_xy_m
+
+
+class PathFitness:
+    """Eq. 2 for a whole population at once.
+
+    Args:
+        problem: The planning problem (C-space, start, goal).
+        n_waypoints: Genes per individual are ``2 * n_waypoints``.
+        cfg: Planner settings (degree and optional extra terms).
+    """
+
+    def __init__(self, problem: PlanningProblem, n_waypoints: int, cfg: PlannerConfig):
+        self.cs = problem.cspace
+        self.start = np.asarray(problem.start_xy_m, float)
+        self.goal = np.asarray(problem.goal_xy_m, float)
+        self.n = int(n_waypoints)
+        self.degree = bspline.effective_degree(self.n + 2, cfg.degree)
+        self.radius = problem.radius_m
+        self.h = problem.grid.resolution_m
+        self.max_step_m = 0.5 * min(self.h, self.radius)
+        self.alpha_m = (self.n + 1) * problem.grid.diagonal_m
+        self.clearance_weight = cfg.clearance_weight
+        self.clearance_target = cfg.clearance_target_m
+        self.curvature_weight = cfg.curvature_weight
+        lo = np.asarray(problem.grid.origin_xy_m, float)
+        hi = lo + np.asarray(problem.grid.size_m)
+        self.xl = np.tile(lo, self.n)
+        self.xu = np.tile(hi, self.n)
+        self.n_evals = 0
+        self._lat = self.cs.lattice()
+
+    def samples(self, genes: np.ndarray, density: int = 1) -> np.ndarray:
+        """Spline samples ``(n_pop, M, 2)`` [m], consecutive samples <= max_step / density apart."""
+        ctrl = bspline.control_polygon(self.start, self.goal, np.atleast_2d(genes))
+        return bspline.sample_dense_enough(ctrl, self.degree, self.max_step_m / density)
+
+    def terms(self, genes: np.ndarray, density: int = 1) -> dict[str, np.ndarray]:
+        """Per individual ``(n_pop,)``: length [m], samples in collision, minimum
+        clearance [m] and the fitness [m].
+
+        Samples are spread over the knot spans in proportion to the population's
+        bound on the parameter speed there (the derivative's control points), so every
+        step is within the bound with one shared basis and one matrix product; the
+        rare wild individual gets a basis of its own. With the dense
+        C-space the control points are first mapped to lattice units — an affine map
+        commutes with a B-spline, its basis rows summing to one — so clearance is a
+        single gather, and no clipping is needed: the curve stays in the convex hull
+        of control points that lie in the map.
+        """
+        ctrl = bspline.control_polygon(self.start, self.goal, np.atleast_2d(genes))
+        n_pop = ctrl.shape[0]
+        if self._lat is not None:
+            field, origin, unit, row = self._lat
+            ctrl = (ctrl - origin) / unit
+        else:
+            unit = 1.0
+        limit = self.max_step_m / density / unit
+        speeds = bspline.span_speeds(ctrl, self.degree)
+        # Individuals far slower than the population's worst on some span would waste
+        # samples; split off the few outliers (wild mutations) into a group of their own.
+        cap = 2.0 * np.median(speeds, axis=0)
+        wild = (speeds > cap).any(axis=1)
+        groups = [np.flatnonzero(~wild), np.flatnonzero(wild)]
+        length = np.empty(n_pop)
+        hits = np.empty(n_pop, np.int64)
+        min_clr = np.empty(n_pop)
+        penalty = np.zeros(n_pop)
+        for idx in groups:
+            if idx.size == 0:
+                continue
+            per_span = bspline.span_counts(speeds[idx].max(axis=0), limit)
+            B = bspline.span_basis(ctrl.shape[1], self.degree, per_span)
+            # one GEMM per group and coordinate: (M, n_ctrl) @ (n_ctrl, k)
+            x = B @ ctrl[idx, :, 0].T
+            y = B @ ctrl[idx, :, 1].T
+            seg = np.sqrt(np.diff(x, axis=0) ** 2 + np.diff(y, axis=0) ** 2)
+            if self._lat is not None:
+                flat = (y + 0.5).astype(np.intp) * row + (x + 0.5).astype(np.intp)
+                clr = field[flat]
+            else:
+                clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
+            length[idx] = seg.sum(axis=0) * unit
+            hits[idx] = (clr < self.radius - EPS_M).sum(axis=0)
+            min_clr[idx] = clr.min(axis=0)
+            if self.clearance_weight > 0:
+                short = np.maximum(0.0, self.radius + self.clearance_target - clr[1:])
+                penalty[idx] += self.clearance_weight * (short * seg * unit).sum(axis=0)
+            if self.curvature_weight > 0:
+                ang = np.arctan2(np.diff(y, axis=0), np.diff(x, axis=0))
+                turn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=0))))
+                penalty[idx] += self.curvature_weight * turn.sum(axis=0)
+        F = length + self.alpha_m * hits + penalty
+        return {"fitness": F, "length": length, "hits": hits, "min_clearance": min_clr}
+
+    def __call__(self, genes: np.ndarray) -> np.ndarray:
+        self.n_evals += len(genes)
+        return self.terms(genes)["fitness"]
+
+
+# ---------------------------------------------------------------- initialisation
+
+
+def random_init(fit: PathFitness, n_pop: int, budget: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
+    """The report's initialisation: random waypoints, keeping individuals with fitness
+    below alpha (collision-free) until ``n_pop`` are found or ``budget`` evaluations are
+    spent; the rest is filled with the least infeasible seen. Waypoints are drawn
+    uniformly over the free C-space cells (a point anywhere in such a cell), not over
+    the whole rectangle, where most would sit inside walls."""
+    free_idx = np.flatnonzero(fit.cs.free_cells.ravel())
+    g = fit.cs.grid
+    keep_x, keep_f = [], []
+    spent = 0
+    pool_x, pool_f = [], []
+    batch = max(4 * n_pop, 64)
+    while spent < budget and sum(len(k) for k in keep_x) < n_pop:
+        m = min(batch, budget - spent)
+        cells = free_idx[rng.integers(0, free_idx.size, size=m * fit.n)]
+        cxy = np.column_stack([cells % g.width, cells // g.width]) + rng.random((m * fit.n, 2)) - 0.5
+        X = np.clip(g.cell_to_world(cxy).reshape(m, -1), fit.xl, fit.xu)
+        F = fit(X)
+        spent += m
+        ok = F < fit.alpha_m
+        keep_x.append(X[ok])
+        keep_f.append(F[ok])
+        order = np.argsort(F[~ok])[:n_pop]
+        pool_x.append(X[~ok][order])
+        pool_f.append(F[~ok][order])
+    X = np.concatenate(keep_x)[:n_pop]
+    F = np.concatenate(keep_f)[:n_pop]
+    if len(X) < n_pop:
+        px, pf = np.concatenate(pool_x), np.concatenate(pool_f)
+        order = np.argsort(pf)[: n_pop - len(X)]
+        X, F = np.concatenate([X, px[order]]), np.concatenate([F, pf[order]])
+    return X, F, spent
+
+
+@dataclass(frozen=True)
+class Routes:
+    """Taut free-space routes from start to goal (string-pulled lattice paths)."""
+
+    polylines: list[np.ndarray]
+    inflation_m: float
+    corners: int
+
+
+def _lattice_paths(problem, sp, clr, rng, n_via, slack):
+    """Node paths on one lattice: the shortest, and via-node detours. None if the
+    lattice does not join start and goal."""
+    cs, r = problem.cspace, problem.radius_m
+    lat = routing.build_lattice(cs, sp, clr)
+    if lat.xy_m.shape[0] == 0:
+        return None
+    a = lat.nearest_free(problem.start_xy_m, cs, r)
+    b = lat.nearest_free(problem.goal_xy_m, cs, r)
+    if a is None or b is None:
+        return None
+    d, pred = routing.shortest_from(lat, [a, b])
+    total = float(d[0, b])
+    if not np.isfinite(total):
+        return None
+    paths = [routing.walk(pred[0], a, b)]
+    cand = np.flatnonzero(d[0] + d[1] <= slack * total)
+    if cand.size and n_via:
+        for v in rng.choice(cand, size=min(n_via, cand.size), replace=False):
+            p1 = routing.walk(pred[0], a, int(v))
+            p2 = routing.walk(pred[1], b, int(v))[::-1]
+            if p1 and p2:
+                paths.append(p1 + p2[1:])
+    return lat, paths, total, clr
+
+
+def find_routes(problem: PlanningProblem, rng: np.random.Generator, n_via: int = 5, slack: float = 1.3) -> Routes | None:
+    """The shortest lattice route plus up to ``n_via`` routes through random via nodes
+    whose detour is within ``slack`` of the shortest: different homotopy classes for
+    the population to start from.
+
+    Routes keep an extra clearance (half the radius, then a fifth) only where that
+    costs under 3 % of length: the spline then starts with room to round corners,
+    and a narrow passage on the shortest route is never traded for a long way round.
+    Only the chosen lattice's routes are string-pulled.
+    """
+    r = problem.radius_m
+    h = problem.grid.resolution_m
+    # About half a radius between lattice nodes on fine maps; the cells themselves on coarse ones.
+    spacing = h * max(1, int(np.floor(0.5 * r / h)))
+    plain = None
+    for sp in dict.fromkeys([spacing, h]):
+        plain = _lattice_paths(problem, sp, r, rng, n_via, slack)
+        if plain is not None:
+            spacing = sp
+            break
+    if plain is None:
+        return None
+    chosen, extra_m = plain, 0.0
+    for extra in (0.5 * r, 0.2 * r):
+        wide = _lattice_paths(problem, spacing, r + extra, rng, n_via, slack)
+        if wide is not None and wide[2] <= 1.03 * plain[2]:
+            chosen, extra_m = wide, extra
+            break
+    lat, paths, _, clr = chosen
+    polys = []
+    for p in paths:
+        pts = np.vstack([problem.start_xy_m, lat.xy_m[p], problem.goal_xy_m])
+        polys.append(routing.string_pull(problem.cspace, pts, clr))
+    if extra_m > 0:  # keep the tight shortest route too: it may be the better class
+        lat0, paths0, _, _ = plain
+        pts = np.vstack([problem.start_xy_m, lat0.xy_m[paths0[0]], problem.goal_xy_m])
+        polys.append(routing.string_pull(problem.cspace, pts, r))
+    return Routes(polys, extra_m, max(len(polys[0]) - 2, 0))
+
+
+def polyline_to_controls(poly: np.ndarray, n: int, multiplicity: int, degree: int = 3) -> np.ndarray:
+    """``n`` interior control points ``(n, 2)`` along the polyline ``poly`` (start and
+    goal excluded), at the Greville abscissae so the parameter speed is even.
+
+    With ``multiplicity`` > 1, the point nearest each corner is moved onto it and
+    repeated ``multiplicity`` times: a B-spline of that degree then passes through the
+    corner and is straight between corners, i.e. it *is* the (collision-free) route.
+    Falls back to the plain layout when the corners do not fit in ``n``.
+    """
+    corners = poly[1:-1]
+    m = len(corners)
+    distinct = n - (multiplicity - 1) * m if multiplicity > 1 else n
+    if multiplicity <= 1 or m == 0 or distinct < m:
+        return routing.resample_polyline(poly, n, bspline.greville(n + 2, degree)[1:-1])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+    frac = bspline.greville(distinct + 2, degree)[1:-1]
+    corner_frac = s[1:-1] / s[-1]
+    # snap one point per corner, in order, to the closest unused fraction
+    take = np.searchsorted(frac, corner_frac)
+    # corner i may use slots i .. distinct - m + i, which keeps them unique and ordered
+    take = np.clip(take, np.arange(m), distinct - m + np.arange(m))
+    for i in range(1, m):
+        take[i] = max(take[i], take[i - 1] + 1)
+    frac = frac.copy()
+    frac[take] = corner_frac
+    pts = routing.resample_polyline(poly, distinct, np.sort(frac))
+    reps = np.ones(distinct, int)
+    reps[take] = multiplicity
+    return np.repeat(pts, reps, axis=0)
+
+
+def routes_init(fit: PathFitness, routes: Routes, n_routed: int, jitter_m: float, rng) -> np.ndarray:
+    """``n_routed`` individuals seeded from the routes.
+
+    Each route is encoded evenly (at the Greville abscissae, so the spline rounds its
+    corners and samples cheaply) or, where that form collides, with each corner
+    repeated ``degree`` times (the spline is then the collision-free route itself).
+    So the shortest route never loses to a feasible detour merely because its smooth
+    form grazed a corner. The rest of the seeds are jittered copies, cycling over routes.
+    """
+    even = [polyline_to_controls(p, fit.n, 0, fit.degree).ravel() for p in routes.polylines]
+    pinned = [polyline_to_controls(p, fit.n, fit.degree, fit.degree).ravel() for p in routes.polylines]
+    both = np.asarray(even + pinned)
+    F = fit(both)
+    k = len(even)
+    feasible = F < fit.alpha_m
+    bases = [both[i] if feasible[i] or not feasible[i + k] else both[i + k] for i in range(k)]
+    out = bases[: min(n_routed, k)]
+    i = 0
+    while len(out) < n_routed:
+        base = bases[i % k]
+        out.append(np.clip(base + rng.normal(0.0, 1.0, base.shape) * jitter_m, fit.xl, fit.xu))
+        i += 1
+    return np.asarray(out)
+
+
+def waypoints_for(corners: int, cfg: PlannerConfig) -> int:
+    """Waypoints a route with ``corners`` turns needs: a repeated control point per
+    degree at each turn, and one more per turn to round it."""
+    return int(min(cfg.max_waypoints, max(cfg.waypoints, (cfg.degree + 1) * corners + 1)))
+
+
+# ---------------------------------------------------------------- the planner
+
+
+def ga_config(cfg: PlannerConfig, h_m: float, time_budget_s: float | None) -> GAConfig:
+    width = cfg.mutation_width_m if cfg.mutation_width_m is not None else cfg.mutation_width * h_m
+    return GAConfig(
+        population=cfg.population, crossover_rate=cfg.crossover_rate, mutation_rate=cfg.mutation_rate,
+        selection=cfg.selection, tournament_size=cfg.tournament_size, crossover=cfg.crossover,
+        blx_alpha=cfg.blx_alpha, sbx_eta=cfg.sbx_eta, mutation=cfg.mutation, mutation_width=width,
+        mutation_decay=cfg.mutation_decay, nonuniform_b=cfg.nonuniform_b, elitism=cfg.elitism,
+        max_generations=cfg.max_generations, min_generations=cfg.min_generations,
+        stall_generations=cfg.stall_generations, tolerance=cfg.tolerance, time_budget_s=time_budget_s, block=2,
+    )
+
+
+def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.ndarray):
+    """The fittest individual whose spline is also free at 4x the sampling density."""
+    cand = np.vstack([x_best[None], X[np.argsort(F)]])
+    dense = fit.terms(cand, density=4)
+    ok = np.flatnonzero(dense["hits"] == 0)
+    if ok.size:
+        return cand[ok[0]], True
+    return cand[0], False
+
+
+def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator, *, keep_population: bool = True, on_generation=None) -> PlanResult:
+    """Plan a path. Never raises for an unsolvable problem: the status says what happened.
+
+    ``no_path`` is decided by the reachability check before any search.
+    """
+    t0 = time.perf_counter()
+    h = problem.grid.resolution_m
+    tried: list[str] = []
+    if not problem.cspace.connected(problem.start_xy_m, problem.goal_xy_m):
+        return _empty(problem, cfg, "no_path", "start and goal lie in different components of the free configuration space", t0)
+    deadline = None if cfg.time_budget_s is None else t0 + cfg.time_budget_s
+    routes = find_routes(problem, rng) if cfg.init == "routes" else None
+    n = waypoints_for(routes.corners, cfg) if routes is not None else cfg.waypoints
+    pop_log: list[tuple[int, np.ndarray]] = []
+    best = None
+    evals_total = 0
+    gens_total = 0
+    hist_all: dict[str, list] = {}
+    while True:
+        fit = PathFitness(problem, n, cfg)
+        if routes is not None:
+            n_routed = max(1, int(round(cfg.route_fraction * cfg.population)))
+            Xr = routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng)
+            budget = max(cfg.population - n_routed, 0) * 4
+            if cfg.population - n_routed > 0:
+                Xq, Fq, _ = random_init(fit, cfg.population - n_routed, budget, rng)
+                X0 = np.vstack([Xr, Xq])
+            else:
+                X0 = Xr
+            F0 = fit(X0)
+            tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)")
+        else:
+            X0, F0, _ = random_init(fit, cfg.population, cfg.init_budget, rng)
+            tried.append(f"{n} waypoints, random feasible initialisation ({cfg.init_budget} evaluations budget)")
+        remaining = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
+        gcfg = ga_config(cfg, h, remaining)
+
+        def _on_gen(g, X, F, _n=n):
+            if keep_population:
+                pop_log.append((gens_total + g, X.copy()))
+            if on_generation is not None:
+                on_generation(gens_total + g, X, F)
+
+        res = run_ga(fit, X0, fit.xl, fit.xu, gcfg, rng, F0=F0, on_generation=_on_gen)
+        evals_total += fit.n_evals
+        for k, v in res.history.items():
+            hist_all.setdefault(k, []).extend((v / h if k != "evaluations" and k != "diversity" else v).tolist())
+        if "evaluations" in res.history:
+            base = hist_all["evaluations"]
+            off = evals_total - fit.n_evals
+            seg = len(res.history["evaluations"])
+            base[-seg:] = (np.asarray(base[-seg:]) + off).tolist()
+        gens_total += res.generations
+        x, ok = _validated_best(fit, res.X, res.F, res.x_best)
+        best = (fit, x, ok, res)
+        out_of_time = deadline is not None and time.perf_counter() >= deadline
+        if ok or not cfg.grow_waypoints or n >= cfg.max_waypoints or out_of_time:
+            break
+        n = min(cfg.max_waypoints, 2 * n)
+        if routes is None and cfg.init == "random":
+            routes = find_routes(problem, rng)
+            if routes is not None:
+                n = max(n, waypoints_for(routes.corners, cfg))
+    fit, x, ok, res = best
+    t = fit.terms(x[None], density=4)
+    pts = fit.samples(x[None])[0]
+    status = "planned" if ok else "plan_failed"
+    msg = "feasible path found" if ok else "no collision-free individual found; tried " + "; then ".join(tried)
+    stop = res.stop_reason if ok else (res.stop_reason if res.stop_reason != "converged" else "converged_infeasible")
+    return PlanResult(
+        status=status, feasible=bool(ok), message=msg, stop_reason=stop,
+        waypoints_xy_m=x.reshape(-1, 2), path_xy_m=pts,
+        fitness=float(t["length"][0] / h + fit.alpha_m / h * t["hits"][0]),
+        length_m=float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()),
+        min_clearance_m=float(t["min_clearance"][0]), collisions=int(t["hits"][0]),
+        generations=gens_total, evaluations=evals_total, time_s=time.perf_counter() - t0,
+        n_waypoints=fit.n, degree=fit.degree, alpha_cells=fit.alpha_m / h,
+        history={k: np.asarray(v) for k, v in hist_all.items()}, population_genes=pop_log,
+        routes_xy_m=list(routes.polylines) if routes is not None else [], tried=tried,
+    )
+
+
+def _empty(problem: PlanningProblem, cfg: PlannerConfig, status: str, msg: str, t0: float) -> PlanResult:
+    z = np.zeros((0, 2))
+    return PlanResult(
+        status=status, feasible=False, message=msg, stop_reason=status, waypoints_xy_m=z, path_xy_m=z,
+        fitness=math.inf, length_m=0.0, min_clearance_m=0.0, collisions=0, generations=0, evaluations=0,
+        time_s=time.perf_counter() - t0, n_waypoints=0, degree=cfg.degree, alpha_cells=0.0,
+    )

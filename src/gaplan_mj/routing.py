@@ -1,0 +1,155 @@
+"""Shortest routes on a lattice over the free C-space, and string pulling.
+
+Used to seed the GA with free-space routes (variable-size individuals, report §6.1),
+and as the 8-connected A*/Dijkstra baseline. `scipy.sparse.csgraph.dijkstra` does the
+search in C; the lattice is built with array shifts, no Python loop over cells.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from .cspace import CSpace
+
+_NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+@dataclass
+class Lattice:
+    """Free lattice nodes at ``spacing_m`` with 8-connected edges (no corner cutting).
+
+    Attributes:
+        xy_m: ``(N, 2)`` node positions [m].
+        ids: ``(ny, nx)`` node id per lattice point, -1 where blocked.
+        graph: ``(N, N)`` CSR edge lengths [m].
+    """
+
+    xy_m: np.ndarray
+    ids: np.ndarray
+    graph: object
+    origin_m: np.ndarray
+    spacing_m: float
+
+    def nearest_free(self, xy_m: np.ndarray, cs: CSpace, clearance_m: float, max_ring: int = 3) -> int | None:
+        """Id of the nearest node reachable from ``xy_m`` by a straight free segment."""
+        q = (np.asarray(xy_m) - self.origin_m) / self.spacing_m
+        i0, j0 = int(round(q[1])), int(round(q[0]))
+        ny, nx = self.ids.shape
+        for ring in range(max_ring + 1):
+            ii, jj = np.mgrid[i0 - ring : i0 + ring + 1, j0 - ring : j0 + ring + 1]
+            ii, jj = ii.ravel(), jj.ravel()
+            ok = (ii >= 0) & (ii < ny) & (jj >= 0) & (jj < nx)
+            ii, jj = ii[ok], jj[ok]
+            cand = self.ids[ii, jj]
+            cand = cand[cand >= 0]
+            if cand.size == 0:
+                continue
+            d = np.linalg.norm(self.xy_m[cand] - xy_m, axis=1)
+            for c in cand[np.argsort(d)]:
+                if segment_free(cs, np.asarray(xy_m), self.xy_m[c], clearance_m):
+                    return int(c)
+        return None
+
+
+def segment_free(cs: CSpace, a, b, clearance_m: float, step_m: float | None = None) -> bool:
+    step = step_m or 0.5 * min(cs.resolution_m, cs.radius_m)
+    n = max(2, int(np.ceil(np.linalg.norm(np.asarray(b) - a) / step)) + 1)
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (np.asarray(b) - a)
+    return bool((cs.clearance(pts) >= clearance_m - 1e-9).all())
+
+
+def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
+    """Nodes where ``clearance >= clearance_m``; an edge also needs its midpoint free."""
+    g = cs.grid
+    lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
+    nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
+    ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
+    jj, ii = np.meshgrid(np.arange(nx), np.arange(ny))
+    xy = lo + np.column_stack([jj.ravel(), ii.ravel()]) * spacing_m
+    free = (cs.clearance(xy) >= clearance_m - 1e-9).reshape(ny, nx)
+    ids = -np.ones((ny, nx), np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    pad = np.pad(ids, 1, constant_values=-1)
+    rows, cols, w = [], [], []
+    for dy, dx in _NEIGHBOURS:
+        a = pad[1:-1, 1:-1]
+        b = pad[1 + dy : ny + 1 + dy, 1 + dx : nx + 1 + dx]
+        m = (a >= 0) & (b >= 0)
+        if dx and dy:  # no corner cutting: both side nodes must be free too
+            m &= (pad[1 + dy : ny + 1 + dy, 1:-1] >= 0) & (pad[1:-1, 1 + dx : nx + 1 + dx] >= 0)
+        ra, rb = a[m], b[m]
+        rows.append(ra)
+        cols.append(rb)
+        w.append(np.full(ra.size, spacing_m * np.hypot(dx, dy)))
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    wt = np.concatenate(w)
+    node_xy = xy[free.ravel()]
+    if r.size:
+        mid = 0.5 * (node_xy[r] + node_xy[c])
+        ok = cs.clearance(mid) >= clearance_m - 1e-9
+        r, c, wt = r[ok], c[ok], wt[ok]
+    n = node_xy.shape[0]
+    graph = coo_matrix((wt, (r, c)), shape=(n, n)).tocsr()
+    return Lattice(node_xy, ids, graph, lo, spacing_m)
+
+
+def shortest_from(lat: Lattice, sources: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Distances ``(len(sources), N)`` [m] and predecessors from each source."""
+    d, p = dijkstra(lat.graph, directed=False, indices=sources, return_predecessors=True)
+    return np.atleast_2d(d), np.atleast_2d(p)
+
+
+def walk(pred: np.ndarray, source: int, target: int) -> list[int]:
+    """Node ids from ``source`` to ``target`` along a predecessor array."""
+    out = [target]
+    while out[-1] != source:
+        nxt = int(pred[out[-1]])
+        if nxt < 0:
+            return []
+        out.append(nxt)
+    return out[::-1]
+
+
+def string_pull(cs: CSpace, pts: np.ndarray, clearance_m: float, window: int = 48) -> np.ndarray:
+    """Greedy shortcutting: from each kept vertex jump to the farthest of the next
+    ``window`` vertices in straight free sight (a longer straight run just keeps a
+    collinear vertex). All candidate segments of one vertex are checked in one query."""
+    step = 0.5 * min(cs.resolution_m, cs.radius_m)
+    out = [pts[0]]
+    i, n = 0, len(pts)
+    while i < n - 1:
+        js = np.arange(i + 1, min(n, i + 1 + window))
+        seg = pts[js] - pts[i]
+        lens = np.linalg.norm(seg, axis=1)
+        k = np.maximum(2, np.ceil(lens / step).astype(int) + 1)
+        owner = np.repeat(np.arange(js.size), k)
+        first = np.cumsum(k) - k
+        u = (np.arange(owner.size) - first[owner]) / (k[owner] - 1)
+        samples = pts[i] + u[:, None] * seg[owner]
+        bad = cs.clearance(samples) < clearance_m - 1e-9
+        blocked = np.zeros(js.size, bool)
+        np.logical_or.at(blocked, owner, bad)
+        visible = np.flatnonzero(~blocked)
+        j = int(js[visible.max()]) if visible.size else i + 1
+        out.append(pts[j])
+        i = j
+    return np.asarray(out)
+
+
+def polyline_length(p: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def resample_polyline(p: np.ndarray, n: int, fractions: np.ndarray | None = None) -> np.ndarray:
+    """``n`` points ``(n, 2)`` strictly inside the polyline at the given arc-length
+    ``fractions`` ``(n,)`` in (0, 1) (default: evenly spaced)."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    if fractions is None:
+        fractions = np.linspace(0.0, 1.0, n + 2)[1:-1]
+    t = np.asarray(fractions) * s[-1]
+    return np.column_stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])])
