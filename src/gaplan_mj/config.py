@@ -88,7 +88,7 @@ class PlannerConfig(_Strict):
     route_fraction: Rate = 0.5
     route_jitter_m: NonNeg = 0.05
     grow_waypoints: bool = False
-    max_waypoints: Annotated[int, Field(ge=1, le=200)] = 40
+    max_waypoints: Annotated[int, Field(ge=1, le=200)] = 120
     clearance_weight: NonNeg = 0.0
     clearance_target_m: NonNeg = 0.1
     curvature_weight: NonNeg = 0.0

@@ -5,11 +5,12 @@ no blocked cell square and stays inside the map (the map's outside counts as blo
 
 Two representations answer the continuous queries, as the report weighs in §4.3:
 
-* ``dense``: the exact distance to the blocked region sampled on a lattice at a third
+* ``dense``: the exact distance to the blocked region sampled on a lattice at a quarter
   of a cell (``SUBCELL``) and read at the nearest node. At lattice nodes the value is
   exact — the nearest point of a union of axis-aligned unit squares to a lattice node
   is itself a lattice node on a square's boundary, so an EDT over those nodes is exact —
-  and a query is off by at most half a lattice diagonal, ``0.236`` of a cell.
+  and a query is off by at most half a lattice diagonal, ``0.177`` of a cell (none
+  at cell centres).
 * ``sparse``: a ``cKDTree`` over the centres of obstacle-boundary cells and a 1-byte
   grid of blocked cells; the distance to the nearest boundary square is exact for the
   squares looked at and off by at most ``(sqrt(2)-1)/2 = 0.207`` of a cell otherwise.
@@ -31,8 +32,9 @@ from scipy.spatial import cKDTree
 from .exceptions import ConfigError
 from .maps import OccupancyGrid
 
-#: Lattice nodes per cell edge in the dense representation (error <= sqrt(2)/2/3 cell).
-SUBCELL = 3
+#: Lattice nodes per cell edge in the dense representation: error <= sqrt(2)/2/4 = 0.177
+#: cell, and (being even) every cell centre is a node, read exactly.
+SUBCELL = 4
 #: Above this many lattice nodes ``auto`` chooses ``sparse`` (80 MB of float32).
 DENSE_MAX_NODES = 20_000_000
 #: Touching is allowed: overlap means closer than the radius by more than this [m].
