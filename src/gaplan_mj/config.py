@@ -132,15 +132,15 @@ class ControllerConfig(_Strict):
     pose_source: Literal["odometry", "truth"] = "odometry"
     replan_distance: Positive = 0.3
     # crosstrack/heading PID (gains per README "Controllers")
-    kp_crosstrack: NonNeg = 4.0
+    kp_crosstrack: NonNeg = 8.0
     ki_crosstrack: NonNeg = 0.5
-    kd_crosstrack: NonNeg = 0.4
+    kd_crosstrack: NonNeg = 0.3
     kp_heading: NonNeg = 3.0
     kp_along: NonNeg = 1.5
-    ghost_lead_m: NonNeg = 0.05
-    # inner wheel-speed loop [N m / (rad/s)], [N m / rad], [N m s / rad]
-    wheel_kp: NonNeg = 0.6
-    wheel_ki: NonNeg = 6.0
+    leader_gap_m: Positive = 0.25
+    # inner wheel-speed loop: [N m / (rad/s)], [N m / rad], [N m s / rad]
+    wheel_kp: NonNeg = 0.2
+    wheel_ki: NonNeg = 2.0
     wheel_kd: NonNeg = 0.0
     max_speed: Positive = 0.75
     max_rot_speed: Positive = 0.87

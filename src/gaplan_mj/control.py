@@ -1,0 +1,301 @@
+"""Odometry, the ghost (virtual leader), the two path trackers and the wheel loop.
+
+Everything here runs once per physics step, so it works on Python floats with
+`math` — numpy scalar operations would cost more than the physics itself.
+
+Conventions: pose ``(x [m], y [m], theta [rad])`` in the world frame; crosstrack error
+positive when the robot is to the LEFT of the path; heading error = path heading minus
+robot heading, wrapped to (-pi, pi].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .trajectory import Limits, PathProfile
+
+#: ARIA amigo DistConvFactor: millimetres of wheel travel per encoder tick.
+TICK_M = 0.0005083
+WHEEL_RADIUS_M = 0.05
+TRACK_M = 0.1818
+
+
+def wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Odometry:
+    """Dead reckoning from quantised wheel encoders, as ARIA gives the real robot.
+
+    Args:
+        pose: Initial ``(x, y, theta)``.
+        wheel_radius_m / track_m: What the odometry *assumes* (faults change the truth).
+        tick_m: Wheel travel per encoder tick [m].
+    """
+
+    def __init__(self, pose, wheel_radius_m=WHEEL_RADIUS_M, track_m=TRACK_M, tick_m=TICK_M):
+        self.x, self.y, self.th = (float(v) for v in pose)
+        self.r = wheel_radius_m
+        self.b = track_m
+        self.tick = tick_m
+        self._tl = self._tr = None
+        self.distance_m = 0.0
+        self.turned_rad = 0.0
+
+    def ticks(self, phi_rad: float) -> int:
+        return math.floor(phi_rad * self.r / self.tick)
+
+    def update(self, phi_l: float, phi_r: float) -> tuple[float, float]:
+        """Absolute wheel angles [rad] -> (distance, rotation) increments this update."""
+        tl, tr = self.ticks(phi_l), self.ticks(phi_r)
+        if self._tl is None:
+            self._tl, self._tr = tl, tr
+            return 0.0, 0.0
+        dl = (tl - self._tl) * self.tick
+        dr = (tr - self._tr) * self.tick
+        self._tl, self._tr = tl, tr
+        if dl == 0.0 and dr == 0.0:
+            return 0.0, 0.0
+        ds = 0.5 * (dl + dr)
+        dth = (dr - dl) / self.b
+        mid = self.th + 0.5 * dth
+        self.x += ds * math.cos(mid)
+        self.y += ds * math.sin(mid)
+        self.th += dth
+        self.distance_m += abs(ds)
+        self.turned_rad += abs(dth)
+        return ds, dth
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return self.x, self.y, self.th
+
+
+class PathTracker:
+    """Where the robot is relative to the path: arc length, crosstrack, heading error.
+
+    A local search around the last index keeps this O(1) per step; the path's two
+    sides of a U-turn are at least a wall and a robot diameter apart, so it cannot
+    jump between them.
+    """
+
+    def __init__(self, prof: PathProfile):
+        self.x = prof.xy_m[:, 0].tolist()
+        self.y = prof.xy_m[:, 1].tolist()
+        self.h = prof.heading_rad.tolist()
+        self.k = prof.kappa.tolist()
+        self.ds = prof.ds_m
+        self.n = len(self.x)
+        self.i = 0
+
+    def _d2(self, i: int, px: float, py: float) -> float:
+        dx, dy = self.x[i] - px, self.y[i] - py
+        return dx * dx + dy * dy
+
+    def locate(self, px: float, py: float) -> tuple[float, float, float, float]:
+        """``(s [m], crosstrack [m], path heading [rad], curvature [1/m])`` at the projection."""
+        i, n = self.i, self.n
+        d = self._d2(i, px, py)
+        while i + 1 < n:
+            d1 = self._d2(i + 1, px, py)
+            if d1 > d:
+                break
+            i, d = i + 1, d1
+        while i > 0:
+            d1 = self._d2(i - 1, px, py)
+            if d1 >= d:
+                break
+            i, d = i - 1, d1
+        self.i = i
+        h = self.h[i]
+        c, s = math.cos(h), math.sin(h)
+        ex, ey = px - self.x[i], py - self.y[i]
+        along = ex * c + ey * s
+        cross = -ex * s + ey * c
+        s_m = min(max(i * self.ds + along, 0.0), (n - 1) * self.ds)
+        return s_m, cross, h, self.k[i]
+
+    def point(self, s_m: float) -> tuple[float, float, float]:
+        """``(x, y, heading)`` at arc length ``s_m`` (nearest sample below, interpolated)."""
+        f = min(max(s_m / self.ds, 0.0), self.n - 1.0)
+        i = min(int(f), self.n - 2) if self.n > 1 else 0
+        u = f - i
+        j = min(i + 1, self.n - 1)
+        return self.x[i] + u * (self.x[j] - self.x[i]), self.y[i] + u * (self.y[j] - self.y[i]), self.h[i]
+
+
+class Ghost:
+    """The virtual leader: runs the speed profile in time, but its clock slows and
+    stops while the follower lags by more than ``lag_soft_m`` .. ``lag_hard_m``."""
+
+    def __init__(self, prof: PathProfile, lag_soft_m: float = 0.10, lag_hard_m: float = 0.30):
+        self.t = prof.t_s.tolist()
+        self.s = prof.s_m.tolist()
+        self.v = prof.v_mps.tolist()
+        self.n = len(self.t)
+        self.tau = 0.0
+        self.i = 0
+        self.soft = lag_soft_m
+        self.hard = lag_hard_m
+        self.s_m = 0.0
+        self.v_mps = 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.i >= self.n - 1
+
+    def advance(self, dt: float, lag_m: float) -> None:
+        if lag_m <= self.soft:
+            rate = 1.0
+        elif lag_m >= self.hard:
+            rate = 0.0
+        else:
+            rate = 1.0 - (lag_m - self.soft) / (self.hard - self.soft)
+        self.tau += rate * dt
+        t, i, n = self.t, self.i, self.n
+        while i + 1 < n and t[i + 1] <= self.tau:
+            i += 1
+        self.i = i
+        if i + 1 < n and t[i + 1] > t[i]:
+            u = (self.tau - t[i]) / (t[i + 1] - t[i])
+            self.s_m = self.s[i] + u * (self.s[i + 1] - self.s[i])
+            self.v_mps = rate * (self.v[i] + u * (self.v[i + 1] - self.v[i]))
+        else:
+            self.s_m, self.v_mps = self.s[-1], 0.0
+
+
+@dataclass
+class Command:
+    v: float
+    w: float
+    crosstrack: float
+    heading_err: float
+    s_robot: float
+    s_ghost: float
+
+
+class PIDController:
+    """Crosstrack and heading PID against the ghost.
+
+    ``w = v kappa + kp_h e_psi - (kp_ct e + ki_ct I - kd_ct de/dt)`` with the derivative
+    taken on the measured crosstrack (low-pass filtered: encoder quantisation would make
+    it spiky) and the integral clamped and frozen while the command saturates
+    (anti-windup). ``v = v_ghost + kp_along (s_ghost - s_robot)``, scaled by
+    ``cos e_psi`` and zero beyond 60 degrees so the robot turns before it drives.
+    Linearised, the crosstrack obeys ``e'' + kp_h e' + v kp_ct e = 0``: the defaults
+    give about 2 rad/s and damping 0.75 at 0.5 m/s.
+    """
+
+    def __init__(self, cfg, prof: PathProfile, limits: Limits):
+        self.cfg = cfg
+        self.tracker = PathTracker(prof)
+        self.ghost = Ghost(prof)
+        self.lim = limits
+        self.integral = 0.0
+        self.d_filt = 0.0
+        self.prev_ct: float | None = None
+        self.length = prof.length_m
+
+    def command(self, pose, dt: float) -> Command:
+        c = self.cfg
+        x, y, th = pose
+        s_r, ct, h, kappa = self.tracker.locate(x, y)
+        self.ghost.advance(dt, self.ghost.s_m - s_r)
+        e_psi = wrap(h - th)
+        if self.prev_ct is None:
+            self.prev_ct = ct
+        rate = (ct - self.prev_ct) / dt
+        self.prev_ct = ct
+        a = dt / (dt + 0.05)
+        self.d_filt += a * (rate - self.d_filt)
+        v = self.ghost.v_mps + c.kp_along * (self.ghost.s_m - s_r)
+        align = math.cos(e_psi)
+        v = max(0.0, v * align) if abs(e_psi) < math.radians(60.0) else 0.0
+        v = min(v, self.lim.v_max)
+        u_ct = c.kp_crosstrack * ct + c.ki_crosstrack * self.integral + c.kd_crosstrack * self.d_filt
+        w = v * kappa + c.kp_heading * e_psi - u_ct
+        if abs(w) < self.lim.w_max:
+            self.integral = max(-0.2, min(0.2, self.integral + ct * dt))
+        return Command(v, w, ct, e_psi, s_r, self.ghost.s_m)
+
+
+class PLeaderController:
+    """The report's leader-follower P controller (Table 4, gains Table 5).
+
+    In ARIA's units: ``dist = |P - C| / 100`` with positions in mm, ``alpha - theta`` in
+    degrees, ``F = sqrt(F_rx^2 + F_ry^2)``, ``alpha_f = atan2(F_ry, F_rx)``, ``lvel = |F| Lc``
+    [mm/s], ``rotvel = alpha_f Rc`` [deg/s]. In SI that is ``v = Lc / 100 * d`` [m/s, d in m]
+    and ``w = Rc * bearing`` [rad/s, bearing in rad]. The ghost runs the speed profile
+    but waits while it is more than ``leader_gap_m`` ahead of the follower.
+    """
+
+    def __init__(self, cfg, prof: PathProfile, limits: Limits):
+        self.cfg = cfg
+        self.tracker = PathTracker(prof)
+        self.ghost = Ghost(prof, lag_soft_m=0.5 * cfg.leader_gap_m, lag_hard_m=cfg.leader_gap_m)
+        self.lim = limits
+
+    def command(self, pose, dt: float) -> Command:
+        c = self.cfg
+        cx_m, cy_m, th = pose
+        s_r, ct, h, _ = self.tracker.locate(cx_m, cy_m)
+        self.ghost.advance(dt, self.ghost.s_m - s_r)
+        px_m, py_m, _ = self.tracker.point(self.ghost.s_m)
+        # Table 4, literally, in ARIA units (mm, degrees)
+        cx, cy, px, py = cx_m * 1000.0, cy_m * 1000.0, px_m * 1000.0, py_m * 1000.0
+        theta_deg = math.degrees(th)
+        dist = math.sqrt((cx - px) ** 2 + (cy - py) ** 2) / 100.0
+        alpha = math.degrees(math.atan2(py - cy, px - cx)) - theta_deg
+        f_rx = math.cos(alpha * math.pi / 180.0) * dist
+        f_ry = math.sin(alpha * math.pi / 180.0) * dist
+        f = math.sqrt(f_rx * f_rx + f_ry * f_ry)
+        alpha_f = math.atan2(f_ry, f_rx) * 180.0 / math.pi
+        lvel_mmps = abs(f) * c.lc
+        rotvel_dps = alpha_f * c.rc
+        return Command(lvel_mmps / 1000.0, math.radians(rotvel_dps), ct, wrap(h - th), s_r, self.ghost.s_m)
+
+
+class RateLimiter:
+    """Saturates (v, w) at the limits and ramps them at the (de)acceleration limits."""
+
+    def __init__(self, limits: Limits):
+        self.lim = limits
+        self.v = 0.0
+        self.w = 0.0
+
+    def __call__(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        L = self.lim
+        v = max(-L.v_max, min(L.v_max, v))
+        w = max(-L.w_max, min(L.w_max, w))
+        up = L.accel if abs(v) > abs(self.v) else L.decel
+        self.v += max(-up * dt, min(up * dt, v - self.v))
+        upw = L.w_accel if abs(w) > abs(self.w) else L.w_decel
+        self.w += max(-upw * dt, min(upw * dt, w - self.w))
+        return self.v, self.w
+
+
+class WheelPID:
+    """Wheel angular-speed PI(D) -> motor torque, with the integral clamped so the
+    torque limit is never wound past (anti-windup by clamping)."""
+
+    def __init__(self, kp: float, ki: float, kd: float, torque_limit: float):
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.lim = torque_limit
+        self.i = 0.0
+        self.prev = None
+
+    def __call__(self, target: float, measured: float, dt: float) -> float:
+        e = target - measured
+        d = 0.0 if self.prev is None else -(measured - self.prev) / dt
+        self.prev = measured
+        u = self.kp * e + self.i + self.kd * d
+        if -self.lim < u < self.lim or (u >= self.lim and e < 0) or (u <= -self.lim and e > 0):
+            self.i += self.ki * e * dt
+            self.i = max(-self.lim, min(self.lim, self.i))
+        return max(-self.lim, min(self.lim, self.kp * e + self.i + self.kd * d))
+
+
+def wheel_targets(v: float, w: float, radius_m: float = WHEEL_RADIUS_M, track_m: float = TRACK_M) -> tuple[float, float]:
+    """Differential-drive inverse kinematics: (v [m/s], w [rad/s]) -> wheel speeds [rad/s]."""
+    return (v - 0.5 * w * track_m) / radius_m, (v + 0.5 * w * track_m) / radius_m

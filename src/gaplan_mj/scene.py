@@ -1,0 +1,133 @@
+"""Occupancy grid -> MuJoCo scene: floor, light, one static ``walls`` body of boxes, and
+the AmigoBot (``models/amigobot.xml``) at the start pose.
+
+Blocked cells are merged into axis-aligned rectangles (greedy maximal rectangles:
+the longest run of a row, grown upwards while the rows below it are blocked too), so
+a map compiles into a few geoms rather than one per cell.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .maps import OccupancyGrid
+
+MODEL_DIR = Path(__file__).resolve().parent / "models"
+WALL_HEIGHT_M = 0.5
+
+
+def robot_model_path() -> Path:
+    """``models/amigobot.xml``: packaged with gaplan_mj, and at the repository top level."""
+    packaged = MODEL_DIR / "amigobot.xml"
+    if packaged.is_file():
+        return packaged
+    return Path(__file__).resolve().parents[2] / "models" / "amigobot.xml"
+
+
+def merge_rectangles(blocked: np.ndarray) -> np.ndarray:
+    """Cover the True cells of ``blocked (H, W)`` with disjoint rectangles.
+
+    Returns ``(K, 4)`` int ``[x0, y0, x1, y1)`` half-open, in cells. Greedy: for each
+    row, each run of uncovered blocked cells becomes a rectangle that grows over the
+    next rows for as long as the whole run is blocked and uncovered there.
+    """
+    b = np.asarray(blocked, bool)
+    h, w = b.shape
+    covered = np.zeros_like(b)
+    rects = []
+    for y in range(h):
+        row = b[y] & ~covered[y]
+        if not row.any():
+            continue
+        d = np.diff(np.concatenate([[0], row.view(np.int8), [0]]))
+        starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+        for x0, x1 in zip(starts.tolist(), ends.tolist()):
+            y1 = y + 1
+            while y1 < h and b[y1, x0:x1].all() and not covered[y1, x0:x1].any():
+                y1 += 1
+            covered[y:y1, x0:x1] = True
+            rects.append((x0, y, x1, y1))
+    return np.asarray(rects, dtype=np.int64).reshape(-1, 4)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A compiled scene. ``walls_xyxy_m (K, 4)``: wall boxes as world rectangles [m]."""
+
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    walls_xyxy_m: np.ndarray
+    n_blocked_cells: int
+
+    def to_xml(self) -> str:
+        return self.spec.to_xml()
+
+
+def build_scene(
+    grid: OccupancyGrid,
+    start_xy_m: np.ndarray,
+    start_yaw_rad: float,
+    *,
+    timestep_s: float = 0.002,
+    floor_friction: float | None = None,
+    left_wheel_radius_scale: float = 1.0,
+) -> Scene:
+    """Compile the map and the robot into one MuJoCo model.
+
+    Args:
+        grid: The occupancy grid (its blocked cells become walls).
+        start_xy_m: Robot start position ``(2,)`` in [m].
+        start_yaw_rad: Robot start heading in [rad].
+        timestep_s: Physics timestep in [s].
+        floor_friction: Sliding friction of wheels on the floor (None: the model's).
+        left_wheel_radius_scale: True left wheel radius over nominal (a fault).
+    """
+    spec = mujoco.MjSpec.from_file(str(robot_model_path()))
+    spec.modelname = "gaplan_scene"
+    spec.option.timestep = float(timestep_s)
+    wb = spec.worldbody
+    lo = np.asarray(grid.origin_xy_m, float)
+    size = np.asarray(grid.size_m, float)
+    centre = lo + 0.5 * size
+    spec.stat.center = [float(centre[0]), float(centre[1]), 0.0]
+    spec.stat.extent = float(max(size.max(), 1.0))
+    spec.add_material(name="floor_grey", rgba=[0.82, 0.82, 0.8, 1.0])
+    spec.add_material(name="wall_grey", rgba=[0.45, 0.47, 0.5, 1.0])
+    half = 0.5 * size + 1.0
+    floor = wb.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[float(half[0]), float(half[1]), 0.05],
+        pos=[float(centre[0]), float(centre[1]), 0.0], material="floor_grey", condim=3,
+    )
+    floor.friction = [1.0, 0.005, 0.0001]
+    wb.add_light(name="sun", pos=[float(centre[0]), float(centre[1]), 6.0], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL),
+                 diffuse=[0.7, 0.7, 0.7], specular=[0.1, 0.1, 0.1], castshadow=0)
+    walls = wb.add_body(name="walls")
+    rects = merge_rectangles(grid.blocked)
+    h = grid.resolution_m
+    xyxy = np.column_stack([lo[0] + rects[:, 0] * h, lo[1] + rects[:, 1] * h, lo[0] + rects[:, 2] * h, lo[1] + rects[:, 3] * h])
+    for i, (x0, y0, x1, y1) in enumerate(xyxy.tolist()):
+        walls.add_geom(
+            name=f"wall_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
+            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material="wall_grey",
+            contype=1, conaffinity=1, group=0,
+        )
+    base = spec.body("base")
+    base.pos = [float(start_xy_m[0]), float(start_xy_m[1]), 0.05]
+    base.quat = [math.cos(0.5 * start_yaw_rad), 0.0, 0.0, math.sin(0.5 * start_yaw_rad)]
+    if floor_friction is not None:
+        floor.friction = [float(floor_friction), 0.005, 0.0001]
+        for name in ("left_wheel_collision", "right_wheel_collision"):
+            spec.geom(name).friction = [float(floor_friction), 0.005, 0.0001]
+    if left_wheel_radius_scale != 1.0:
+        g = spec.geom("left_wheel_collision")
+        r = 0.05 * float(left_wheel_radius_scale)
+        g.size = [r, 0.0125, r]
+        # lift the axle so both wheels still touch the floor: tilt stays negligible
+    model = spec.compile()
+    return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.blocked.sum()))

@@ -1,0 +1,246 @@
+"""Drive the AmigoBot along the planned path in MuJoCo, the controller every physics step.
+
+Sensors (sonar rays, IMU, pose) are computed on log ticks only (``sim.log_hz``):
+eight rays against every wall box each 2 ms step would triple the cost of a step and
+nobody reads them that often. Between ticks the encoders are read straight from the
+wheel joints — the very values the ``jointpos``/``jointvel`` sensors report.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .config import Scenario
+from .control import (
+    TICK_M, TRACK_M, WHEEL_RADIUS_M, Odometry, PathTracker, PIDController, PLeaderController,
+    RateLimiter, WheelPID, wheel_targets,
+)
+from .cspace import CSpace
+from .scene import Scene, build_scene
+from .trajectory import Limits, PathProfile, profile
+
+SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
+
+
+@dataclass
+class SimLog:
+    """Samples at the log rate. Shapes ``(N,)`` or ``(N, k)``; units in the names."""
+
+    t_s: np.ndarray
+    true_pose: np.ndarray  # (N, 3) x [m], y [m], theta [rad]
+    odom_pose: np.ndarray  # (N, 3)
+    ghost_xy_m: np.ndarray  # (N, 2)
+    crosstrack_m: np.ndarray
+    heading_err_rad: np.ndarray
+    v_cmd_mps: np.ndarray
+    w_cmd_radps: np.ndarray
+    wheel_cmd_radps: np.ndarray  # (N, 2) left, right
+    wheel_meas_radps: np.ndarray  # (N, 2)
+    wheel_angle_rad: np.ndarray  # (N, 2)
+    sonar_m: np.ndarray  # (N, 8), -1 where nothing within 5 m
+    gyro_z_radps: np.ndarray
+
+
+@dataclass
+class SimResult:
+    status: str  # reached | not_reached | collision | interrupted
+    reached: bool
+    reach_time_s: float | None
+    collisions: int
+    max_crosstrack_m: float
+    rms_crosstrack_m: float
+    final_distance_m: float
+    min_time_s: float
+    sim_time_s: float
+    wall_time_s: float
+    steps: int
+    min_clearance_m: float
+    odometry_drift_m: float
+    realtime_factor: float
+    start_yaw_rad: float
+    log: SimLog | None = None
+    events: list[str] = field(default_factory=list)
+
+
+def limits_from(cfg) -> Limits:
+    return Limits(v_max=cfg.max_speed, w_max=cfg.max_rot_speed, accel=cfg.accel, decel=cfg.decel, lat_accel=cfg.max_lat_accel)
+
+
+def start_yaw(scn: Scenario, prof: PathProfile) -> float:
+    """``start_yaw_deg`` if given, else facing along the first 10 cm of the path."""
+    if scn.start_yaw_deg is not None:
+        return math.radians(scn.start_yaw_deg)
+    j = min(len(prof.xy_m) - 1, max(1, int(round(0.1 / prof.ds_m))))
+    d = prof.xy_m[j] - prof.xy_m[0]
+    return math.atan2(d[1], d[0])
+
+
+def _yaw(q) -> float:
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def simulate(
+    scn: Scenario,
+    cspace: CSpace,
+    path_xy_m: np.ndarray,
+    goal_xy_m: np.ndarray,
+    *,
+    on_progress=None,
+    viewer: bool = False,
+    scene: Scene | None = None,
+) -> SimResult:
+    """Run the closed loop until the goal is reached (and the robot nearly still) or
+    ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second."""
+    c, s = scn.controller, scn.sim
+    lim = limits_from(c)
+    prof = profile(path_xy_m, lim)
+    yaw0 = start_yaw(scn, prof)
+    start = prof.xy_m[0]
+    f = scn.faults
+    if scene is None:
+        scene = build_scene(cspace.grid, start, yaw0, timestep_s=s.timestep, floor_friction=f.floor_friction,
+                            left_wheel_radius_scale=1.0 + f.wheel_radius_error)
+    m = scene.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    dt = m.opt.timestep
+    sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    m.opt.disableflags |= sensor_off
+
+    jl, jr = m.joint("left_wheel"), m.joint("right_wheel")
+    ql, qr = int(jl.qposadr[0]), int(jr.qposadr[0])
+    vl, vr = int(jl.dofadr[0]), int(jr.dofadr[0])
+    walls_id = m.body("walls").id
+    wall_geoms = np.flatnonzero(m.geom_bodyid == walls_id)
+    g_lo, g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
+    sonar_adr = [int(m.sensor(n).adr[0]) for n in SONAR_NAMES]
+    gyro_adr = int(m.sensor("imu_gyro").adr[0]) + 2
+
+    odom = Odometry((start[0], start[1], yaw0), WHEEL_RADIUS_M, TRACK_M, TICK_M)
+    ctrl = PIDController(c, prof, lim) if c.type == "pid" else PLeaderController(c, prof, lim)
+    truth = PathTracker(prof)
+    limiter = RateLimiter(lim)
+    tau = float(m.actuator_ctrlrange[0, 1])
+    wpid_l = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
+    wpid_r = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
+    use_truth = c.pose_source == "truth"
+    gx, gy = float(goal_xy_m[0]), float(goal_xy_m[1])
+    # The robot aims at half the tolerance by its own belief, so that a little odometry
+    # drift does not leave it outside the tolerance in truth, which is what is judged.
+    tol, still = 0.5 * s.goal_tolerance, s.stop_speed
+    n_max = int(math.ceil(s.max_time / dt))
+    every = max(1, int(round(1.0 / (s.log_hz * dt))))
+    n_log = n_max // every + 2
+    L = {k: np.zeros((n_log, w)) for k, w in (("true", 3), ("odom", 3), ("ghost", 2), ("wcmd", 2), ("wmeas", 2), ("wang", 2), ("sonar", 8))}
+    S = {k: np.zeros(n_log) for k in ("t", "ct", "he", "v", "w", "gyro")}
+    k_log = 0
+    ct_sq = 0.0
+    ct_max = 0.0
+    n_ct = 0
+    collisions = 0
+    touching = False
+    reached_at = None
+    events: list[str] = []
+    qpos, qvel, ctrl_arr, sd = d.qpos, d.qvel, d.ctrl, d.sensordata
+    view = None
+    if viewer:
+        from mujoco import viewer as mj_viewer
+
+        view = mj_viewer.launch_passive(m, d)
+    next_progress = 1.0
+    t0 = time.perf_counter()
+    step = 0
+    status = "not_reached"
+    try:
+        for step in range(n_max):
+            t = step * dt
+            phl, phr = float(qpos[ql]), float(qpos[qr])
+            wl, wr = float(qvel[vl]), float(qvel[vr])
+            odom.update(phl, phr)
+            tx, ty = float(qpos[0]), float(qpos[1])
+            tth = _yaw(qpos[3:7])
+            pose = (tx, ty, tth) if use_truth else odom.pose
+            cmd = ctrl.command(pose, dt)
+            v, w = limiter(cmd.v, cmd.w, dt)
+            tl, tr = wheel_targets(v, w)
+            ctrl_arr[0] = wpid_l(tl, wl, dt)
+            ctrl_arr[1] = wpid_r(tr, wr, dt)
+            _, ct_true, _, _ = truth.locate(tx, ty)
+            act = abs(ct_true)
+            ct_sq += act * act
+            n_ct += 1
+            if act > ct_max:
+                ct_max = act
+            tick = step % every == 0
+            if tick:
+                m.opt.disableflags &= ~sensor_off
+            mujoco.mj_step(m, d)
+            if tick:
+                m.opt.disableflags |= sensor_off
+                L["true"][k_log] = (tx, ty, tth)
+                L["odom"][k_log] = odom.pose
+                gp = ctrl.tracker.point(ctrl.ghost.s_m)
+                L["ghost"][k_log] = gp[:2]
+                L["wcmd"][k_log] = (tl, tr)
+                L["wmeas"][k_log] = (wl, wr)
+                L["wang"][k_log] = (phl, phr)
+                L["sonar"][k_log] = [sd[a] for a in sonar_adr]
+                S["t"][k_log], S["ct"][k_log], S["he"][k_log] = t, ct_true, cmd.heading_err
+                S["v"][k_log], S["w"][k_log], S["gyro"][k_log] = v, w, sd[gyro_adr]
+                k_log += 1
+                if view is not None:
+                    view.sync()
+            if d.ncon and g_hi > g_lo:
+                gg = d.contact.geom
+                hit = bool(((gg >= g_lo) & (gg < g_hi)).any())
+                if hit and not touching:
+                    collisions += 1
+                    events.append(f"collision with a wall at t = {t:.2f} s, ({tx:.3f}, {ty:.3f}) m")
+                touching = hit
+            if t >= next_progress:
+                next_progress += 1.0
+                if on_progress is not None:
+                    on_progress(t)
+            if ctrl.ghost.done:
+                bx, by, _ = pose
+                if math.hypot(bx - gx, by - gy) <= tol and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
+                    reached_at = t + dt
+                    status = "reached"
+                    break
+    except KeyboardInterrupt:
+        status = "interrupted"
+    finally:
+        if view is not None:
+            view.close()
+    wall = time.perf_counter() - t0
+    steps = step + 1
+    sim_t = steps * dt
+    fx, fy = float(d.qpos[0]), float(d.qpos[1])
+    final = math.hypot(fx - gx, fy - gy)
+    if status == "reached" and final > s.goal_tolerance:
+        status = "not_reached"
+        events.append(f"odometry says the goal is reached, but the robot is truly {final:.3f} m from it")
+    if collisions and status != "interrupted":
+        status = "collision"
+    k = k_log
+    log = SimLog(
+        t_s=S["t"][:k], true_pose=L["true"][:k], odom_pose=L["odom"][:k], ghost_xy_m=L["ghost"][:k],
+        crosstrack_m=S["ct"][:k], heading_err_rad=S["he"][:k], v_cmd_mps=S["v"][:k], w_cmd_radps=S["w"][:k],
+        wheel_cmd_radps=L["wcmd"][:k], wheel_meas_radps=L["wmeas"][:k], wheel_angle_rad=L["wang"][:k],
+        sonar_m=L["sonar"][:k], gyro_z_radps=S["gyro"][:k],
+    )
+    min_clear = float(cspace.clearance(log.true_pose[:, :2]).min()) if k else float("nan")
+    drift = math.hypot(odom.x - fx, odom.y - fy)
+    return SimResult(
+        status=status, reached=status == "reached", reach_time_s=reached_at, collisions=collisions,
+        max_crosstrack_m=ct_max, rms_crosstrack_m=math.sqrt(ct_sq / max(n_ct, 1)), final_distance_m=final,
+        min_time_s=prof.min_time_s, sim_time_s=sim_t, wall_time_s=wall, steps=steps,
+        min_clearance_m=min_clear, odometry_drift_m=drift, realtime_factor=sim_t / max(wall, 1e-9),
+        start_yaw_rad=yaw0, log=log, events=events,
+    )
