@@ -397,15 +397,15 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             if on_generation is not None:
                 on_generation(gens_total + g, X, F)
 
+        n_init = fit.n_evals  # evaluations spent on initialisation in this attempt
         res = run_ga(fit, X0, fit.xl, fit.xu, gcfg, rng, F0=F0, on_generation=_on_gen)
-        evals_total += fit.n_evals
         for k, v in res.history.items():
-            hist_all.setdefault(k, []).extend((v / h if k != "evaluations" and k != "diversity" else v).tolist())
-        if "evaluations" in res.history:
-            base = hist_all["evaluations"]
-            off = evals_total - fit.n_evals
-            seg = len(res.history["evaluations"])
-            base[-seg:] = (np.asarray(base[-seg:]) + off).tolist()
+            if k == "evaluations":
+                v = v + evals_total + n_init
+            elif k != "diversity":
+                v = v / h
+            hist_all.setdefault(k, []).extend(np.asarray(v, float).tolist())
+        evals_total += fit.n_evals
         gens_total += res.generations
         x, ok = _validated_best(fit, res.X, res.F, res.x_best)
         best = (fit, x, ok, res)

@@ -67,6 +67,19 @@ class SimResult:
     events: list[str] = field(default_factory=list)
 
 
+def sonar_poses(model: mujoco.MjModel) -> np.ndarray:
+    """``(8, 3)`` sonar mountings in the robot frame: x [m], y [m], heading [rad] (the
+    rangefinder looks along its site's z axis)."""
+    out = []
+    for name in SONAR_NAMES:
+        site = model.site(name)
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, site.quat)
+        z = mat.reshape(3, 3)[:, 2]
+        out.append((float(site.pos[0]), float(site.pos[1]), math.atan2(z[1], z[0])))
+    return np.asarray(out)
+
+
 def limits_from(cfg) -> Limits:
     return Limits(v_max=cfg.max_speed, w_max=cfg.max_rot_speed, accel=cfg.accel, decel=cfg.decel, lat_accel=cfg.max_lat_accel)
 

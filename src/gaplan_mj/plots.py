@@ -1,0 +1,71 @@
+"""The two PNG pictures written beside a recording: the plan over the map, and the
+convergence curves (the report's Fig. 11 and 12). matplotlib, headless (Agg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .maps import FREE, OCCUPIED  # noqa: E402
+
+
+def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driven_xy=None, title: str = "") -> None:
+    """Map, the final population ghosted, the best control polygon, the smoothed path,
+    the driven trajectory if any, start and goal. Axes in metres."""
+    occ = grid.occupancy
+    img = np.full(occ.shape, 0.75)
+    img[occ == FREE] = 1.0
+    img[occ == OCCUPIED] = 0.1
+    ox, oy = grid.origin_xy_m
+    w, h = grid.size_m
+    fig, ax = plt.subplots(figsize=(6.4, 6.4 * min(max(h / w, 0.4), 1.6)), dpi=110)
+    ax.imshow(img, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(ox, ox + w, oy, oy + h), interpolation="nearest")
+    if population_xy is not None:
+        for p in population_xy:
+            ax.plot(p[:, 0], p[:, 1], color="0.55", lw=0.5, alpha=0.35)
+    if len(plan.path_xy_m):
+        poly = np.vstack([plan.path_xy_m[0], plan.waypoints_xy_m, plan.path_xy_m[-1]])
+        ax.plot(poly[:, 0], poly[:, 1], "--", color="#c03cc8", lw=0.8, marker="o", ms=2.5, label="control polygon (best)")
+        ax.plot(plan.path_xy_m[:, 0], plan.path_xy_m[:, 1], color="#1e5adc", lw=1.8, label="B-spline path")
+    if driven_xy is not None and len(driven_xy):
+        ax.plot(driven_xy[:, 0], driven_xy[:, 1], color="#dc2828", lw=0.9, label="driven (MuJoCo)")
+    ax.plot(*start_xy, "o", color="#28aa3c", ms=7, label="start")
+    ax.plot(*goal_xy, "*", color="#d23228", ms=11, label="goal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="best", fontsize=7, framealpha=0.85)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def convergence_png(path: Path, history: dict, title: str = "") -> None:
+    """Best and mean fitness [cells] against generation; evaluations against generation."""
+    best = np.asarray(history.get("best", []), float)
+    mean = np.asarray(history.get("mean", []), float)
+    ev = np.asarray(history.get("evaluations", []), float)
+    g = np.arange(len(best))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.0, 3.4), dpi=110)
+    a1.plot(g, best, label="best", color="#1e5adc")
+    a1.plot(g, mean, label="mean", color="#e08c14", lw=0.9)
+    # the mean carries the collision penalties of infeasible members: a log axis keeps
+    # both it and the best (the path length of a feasible best) readable
+    a1.set_yscale("log")
+    a1.set_xlabel("generation")
+    a1.set_ylabel("fitness [cells], log scale")
+    a1.set_title("Fitness (report Fig. 11)", fontsize=9)
+    a1.legend(fontsize=8)
+    a2.plot(g, ev, color="#2a8a3a")
+    a2.set_xlabel("generation")
+    a2.set_ylabel("evaluations")
+    a2.set_title("Evaluation count (report Fig. 12)", fontsize=9)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,250 @@
+"""Everything gaplan_mj writes to rerun. The only module that imports rerun.
+
+Layout of a recording (entity paths):
+
+* ``top/...`` — the 2-D top view, in map pixels (x right, y down, row 0 = the image's
+  top row, exactly as the PGM/PNG; one unit = one cell, the report's unit):
+  ``top/map``, ``top/start``, ``top/goal``, ``top/plan/routes``,
+  ``top/plan/population`` and ``top/plan/best`` (timeline ``generation``),
+  ``top/plan/smoothed`` and ``top/plan/control_polygon``, and on timeline ``sim_time``
+  ``top/robot`` (true pose), ``top/odometry``, ``top/ghost``, ``top/trail``, ``top/sonar``.
+* ``world/...`` — the MuJoCo scene in metres (z up): ``world/map`` (grid map),
+  ``world/walls`` (the wall boxes), ``world/robot`` with its body and wheels.
+* ``plots/...`` — time series: fitness, evaluations and diversity per generation;
+  crosstrack and heading error, wheel speed commands against encoder speeds, sonar.
+* ``config/scenario``, ``config/resolved`` — the scenario file and the resolved
+  configuration with the seed, as text documents, so a run can be reproduced from its
+  recording alone; ``summary`` — the summary JSON.
+
+Constant data is static; simulation data is at most ``sim.log_hz`` and sent in
+columns, never one ``log`` call per physics step.
+"""
+
+from __future__ import annotations
+
+import uuid
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from .maps import FREE, OCCUPIED, OccupancyGrid
+
+APP_ID = "gaplan_mj"
+#: population splines are drawn with this many samples (display only)
+POP_SAMPLES = 48
+
+
+def blueprint() -> rrb.Blueprint:
+    trail_range = rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative())
+    top = rrb.Spatial2DView(
+        name="Top view (cells)", origin="/top",
+        overrides={"top/trail": rrb.VisibleTimeRanges([trail_range])},
+    )
+    world = rrb.Spatial3DView(name="MuJoCo scene (m)", origin="/world")
+    plan_plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="Fitness [cells] per generation", origin="/plots/fitness"),
+        rrb.TimeSeriesView(name="Evaluations per generation", origin="/plots/evaluations"),
+        rrb.TimeSeriesView(name="Population diversity [m]", origin="/plots/diversity"),
+        name="GA",
+    )
+    sim_plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="Crosstrack [m] / heading error [rad]", origin="/plots/tracking"),
+        rrb.TimeSeriesView(name="Wheel speed command vs encoder [rad/s]", origin="/plots/wheels"),
+        rrb.TimeSeriesView(name="Sonar ranges [m]", origin="/plots/sonar"),
+        name="Drive",
+    )
+    docs = rrb.Tabs(
+        rrb.TextDocumentView(name="Summary", origin="/summary"),
+        rrb.TextDocumentView(name="Resolved config", origin="/config/resolved"),
+        rrb.TextDocumentView(name="Scenario file", origin="/config/scenario"),
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(top, world, row_shares=[3, 2]),
+            rrb.Vertical(rrb.Tabs(plan_plots, sim_plots), docs, row_shares=[3, 1]),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=False,
+    )
+
+
+class Recorder:
+    """Writes one run to an ``.rrd`` file (and optionally a live viewer).
+
+    The recording id is derived from the scenario name and seed, so the same run
+    gives the same recording.
+    """
+
+    def __init__(self, path: Path | None, *, spawn: bool, grid: OccupancyGrid, name: str, seed: int):
+        rid = uuid.uuid5(uuid.NAMESPACE_URL, f"gaplan_mj/{name}/{seed}")
+        self.rec = rr.RecordingStream(APP_ID, recording_id=rid, send_properties=False)
+        self.grid = grid
+        self.path = path
+        sinks = []
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(path)))
+        if spawn:
+            rr.spawn(connect=False)
+            sinks.append(rr.GrpcSink())
+        if sinks:
+            self.rec.set_sinks(*sinks)
+        self.rec.send_blueprint(blueprint())
+
+    # ------------------------------------------------------------ coordinates
+
+    def px(self, xy_m: np.ndarray) -> np.ndarray:
+        """World [m] ``(..., 2)`` -> top-view pixels ``(..., 2)`` (y down, row 0 at the top)."""
+        g = self.grid
+        p = np.asarray(xy_m, float)
+        u = (p[..., 0] - g.origin_xy_m[0]) / g.resolution_m
+        v = g.height - (p[..., 1] - g.origin_xy_m[1]) / g.resolution_m
+        return np.stack([u, v], axis=-1)
+
+    # ------------------------------------------------------------ static
+
+    def log_inputs(self, scenario_text: str, resolved_yaml: str, start_xy_m, goal_xy_m) -> None:
+        rec, g = self.rec, self.grid
+        occ = g.occupancy
+        img = np.full(occ.shape, 205, np.uint8)
+        img[occ == FREE] = 254
+        img[occ == OCCUPIED] = 0
+        rec.log("top/map", rr.Image(img[::-1].copy(), color_model="L"), static=True)
+        rec.log("top/start", rr.Points2D(self.px(np.asarray(start_xy_m)[None]), radii=4.0, colors=[40, 170, 60], labels=["start"]), static=True)
+        rec.log("top/goal", rr.Points2D(self.px(np.asarray(goal_xy_m)[None]), radii=4.0, colors=[210, 50, 40], labels=["goal"]), static=True)
+        ros = np.full(occ.shape, 255, np.uint8)  # nav_msgs: 255 (-1) unknown
+        ros[occ == FREE] = 0
+        ros[occ == OCCUPIED] = 100
+        rec.log(
+            "world/map",
+            rr.GridMap(
+                data=ros.tobytes(), format=rr.components.ImageFormat(width=g.width, height=g.height, color_model="L", channel_datatype="U8"),
+                cell_size=g.resolution_m, translation=[g.origin_xy_m[0], g.origin_xy_m[1], 0.0], colormap=rr.components.Colormap.RvizMap,
+            ),
+            static=True,
+        )
+        rec.log("config/scenario", rr.TextDocument(scenario_text, media_type="text/plain"), static=True)
+        rec.log("config/resolved", rr.TextDocument(resolved_yaml, media_type="text/plain"), static=True)
+
+    def log_walls(self, walls_xyxy_m: np.ndarray, height_m: float) -> None:
+        w = np.asarray(walls_xyxy_m, float)
+        if len(w) == 0:
+            return
+        centres = np.column_stack([0.5 * (w[:, 0] + w[:, 2]), 0.5 * (w[:, 1] + w[:, 3]), np.full(len(w), 0.5 * height_m)])
+        half = np.column_stack([0.5 * (w[:, 2] - w[:, 0]), 0.5 * (w[:, 3] - w[:, 1]), np.full(len(w), 0.5 * height_m)])
+        self.rec.log("world/walls", rr.Boxes3D(centers=centres, half_sizes=half, colors=[115, 120, 128], fill_mode="solid"), static=True)
+
+    # ------------------------------------------------------------ plan
+
+    def log_plan(self, plan, sample_population) -> None:
+        """The GA: population and best per generation, convergence curves, final path.
+
+        ``sample_population(genes (k, 2n)) -> (k, POP_SAMPLES, 2)`` decodes genes for display.
+        """
+        rec = self.rec
+        for i, route in enumerate(plan.routes_xy_m):
+            rec.log(f"top/plan/routes/{i}", rr.LineStrips2D([self.px(route)], colors=[120, 170, 230], radii=0.6), static=True)
+        if plan.population_genes:
+            gens = [g for g, _ in plan.population_genes]
+            pops = [sample_population(X) for _, X in plan.population_genes]
+            strips = np.concatenate([self.px(p) for p in pops])  # (sum k, S, 2)
+            lengths = [len(p) for p in pops]
+            rr.send_columns(
+                "top/plan/population", indexes=[rr.TimeColumn("generation", sequence=gens)],
+                columns=rr.LineStrips2D.columns(strips=list(strips)).partition(lengths), recording=rec,
+            )
+            rec.log("top/plan/population", rr.LineStrips2D.from_fields(colors=[150, 150, 150, 90], radii=0.4), static=True)
+            best = [self.px(p[0]) for p in pops]  # sample_population puts the fittest first
+            rr.send_columns(
+                "top/plan/best", indexes=[rr.TimeColumn("generation", sequence=gens)],
+                columns=rr.LineStrips2D.columns(strips=best), recording=rec,
+            )
+            rec.log("top/plan/best", rr.LineStrips2D.from_fields(colors=[240, 140, 20], radii=1.2), static=True)
+        h = plan.history
+        if "best" in h and len(h["best"]):
+            g = np.arange(len(h["best"]))
+            for key in ("best", "mean", "worst"):
+                rr.send_columns(f"plots/fitness/{key}", indexes=[rr.TimeColumn("generation", sequence=g)],
+                                columns=rr.Scalars.columns(scalars=np.minimum(h[key], 1e7)), recording=rec)
+            rr.send_columns("plots/evaluations", indexes=[rr.TimeColumn("generation", sequence=g)],
+                            columns=rr.Scalars.columns(scalars=h["evaluations"]), recording=rec)
+            rr.send_columns("plots/diversity", indexes=[rr.TimeColumn("generation", sequence=g)],
+                            columns=rr.Scalars.columns(scalars=h["diversity"]), recording=rec)
+        if len(plan.path_xy_m):
+            rec.log("top/plan/smoothed", rr.LineStrips2D([self.px(plan.path_xy_m)], colors=[30, 90, 220], radii=1.0), static=True)
+            poly = np.vstack([plan.path_xy_m[0], plan.waypoints_xy_m, plan.path_xy_m[-1]])
+            rec.log("top/plan/control_polygon", rr.LineStrips2D([self.px(poly)], colors=[200, 60, 200], radii=0.4), static=True)
+            rec.log("top/plan/waypoints", rr.Points2D(self.px(plan.waypoints_xy_m), colors=[200, 60, 200], radii=2.0), static=True)
+            z = np.full((len(plan.path_xy_m), 1), 0.005)
+            rec.log("world/path", rr.LineStrips3D([np.hstack([plan.path_xy_m, z])], colors=[30, 90, 220], radii=0.01), static=True)
+
+    # ------------------------------------------------------------ simulation
+
+    def log_sim(self, log, sonar_poses) -> None:
+        """The drive, at the log rate, in columns. ``sonar_poses``: ``(8, 3)`` sonar
+        mounting (x [m], y [m], heading [rad]) in the robot frame."""
+        rec = self.rec
+        n = len(log.t_s)
+        if n == 0:
+            return
+        tc = [rr.TimeColumn("sim_time", duration=log.t_s)]
+        xy = log.true_pose[:, :2]
+        th = log.true_pose[:, 2]
+        rr.send_columns("top/robot", indexes=tc, columns=rr.Points2D.columns(positions=self.px(xy)), recording=rec)
+        rec.log("top/robot", rr.Points2D.from_fields(radii=0.18 / self.grid.resolution_m, colors=[220, 40, 40, 110]), static=True)
+        head = self.px(xy + 0.25 * np.column_stack([np.cos(th), np.sin(th)])) - self.px(xy)
+        rr.send_columns("top/heading", indexes=tc, columns=rr.Arrows2D.columns(origins=self.px(xy), vectors=head), recording=rec)
+        rec.log("top/heading", rr.Arrows2D.from_fields(colors=[220, 40, 40]), static=True)
+        rr.send_columns("top/trail", indexes=tc, columns=rr.Points2D.columns(positions=self.px(xy)), recording=rec)
+        rec.log("top/trail", rr.Points2D.from_fields(radii=0.8, colors=[220, 40, 40]), static=True)
+        rr.send_columns("top/odometry", indexes=tc, columns=rr.Points2D.columns(positions=self.px(log.odom_pose[:, :2])), recording=rec)
+        rec.log("top/odometry", rr.Points2D.from_fields(radii=2.0, colors=[250, 200, 30]), static=True)
+        rr.send_columns("top/ghost", indexes=tc, columns=rr.Points2D.columns(positions=self.px(log.ghost_xy_m)), recording=rec)
+        rec.log("top/ghost", rr.Points2D.from_fields(radii=3.0, colors=[40, 200, 200, 160], labels=["ghost"]), static=True)
+        # sonar rays: 8 strips a row, from each transducer to its echo (or 5 m)
+        sp = np.asarray(sonar_poses, float)
+        c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+        ox = xy[:, :1] + c * sp[None, :, 0] - s * sp[None, :, 1]
+        oy = xy[:, 1:] + s * sp[None, :, 0] + c * sp[None, :, 1]
+        ang = th[:, None] + sp[None, :, 2]
+        rng_m = np.where(log.sonar_m < 0, 5.0, log.sonar_m)
+        ex, ey = ox + rng_m * np.cos(ang), oy + rng_m * np.sin(ang)
+        a = self.px(np.stack([ox, oy], -1).reshape(-1, 2))
+        b = self.px(np.stack([ex, ey], -1).reshape(-1, 2))
+        rays = np.stack([a, b], axis=1)  # (n*8, 2, 2)
+        rr.send_columns("top/sonar", indexes=tc, columns=rr.LineStrips2D.columns(strips=list(rays)).partition([8] * n), recording=rec)
+        rec.log("top/sonar", rr.LineStrips2D.from_fields(colors=[240, 200, 60, 90], radii=0.3), static=True)
+        # 3-D robot: pose and spinning wheels
+        quat = np.column_stack([np.zeros(n), np.zeros(n), np.sin(0.5 * th), np.cos(0.5 * th)])  # xyzw
+        trans = np.column_stack([xy, np.full(n, 0.05)])
+        rr.send_columns("world/robot", indexes=tc, columns=rr.Transform3D.columns(translation=trans, quaternion=quat), recording=rec)
+        rec.log("world/robot/body", rr.Boxes3D(centers=[[-0.01, 0.0, 0.035]], half_sizes=[[0.165, 0.1395, 0.055]], colors=[185, 20, 15], fill_mode="solid"), static=True)
+        rec.log("world/robot/sonar_ring", rr.Points3D([[p[0], p[1], 0.04] for p in sp], radii=0.012, colors=[215, 190, 50]), static=True)
+        for k, (name, y) in enumerate((("left_wheel", 0.0909), ("right_wheel", -0.0909))):
+            phi = log.wheel_angle_rad[:, k]
+            wq = np.column_stack([np.zeros(n), np.sin(0.5 * phi), np.zeros(n), np.cos(0.5 * phi)])
+            rr.send_columns(f"world/robot/{name}", indexes=tc,
+                            columns=rr.Transform3D.columns(translation=np.tile([0.0, y, 0.0], (n, 1)), quaternion=wq), recording=rec)
+            rec.log(f"world/robot/{name}/tyre", rr.Boxes3D(half_sizes=[[0.05, 0.0125, 0.05]], colors=[25, 25, 25], fill_mode="solid"), static=True)
+            rec.log(f"world/robot/{name}/spoke", rr.LineStrips3D([[[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]]], colors=[230, 230, 230], radii=0.004), static=True)
+        series = {
+            "plots/tracking/crosstrack_m": log.crosstrack_m,
+            "plots/tracking/heading_error_rad": log.heading_err_rad,
+            "plots/wheels/left_cmd": log.wheel_cmd_radps[:, 0],
+            "plots/wheels/left_encoder": log.wheel_meas_radps[:, 0],
+            "plots/wheels/right_cmd": log.wheel_cmd_radps[:, 1],
+            "plots/wheels/right_encoder": log.wheel_meas_radps[:, 1],
+        }
+        for i in range(log.sonar_m.shape[1]):
+            series[f"plots/sonar/{i}"] = log.sonar_m[:, i]
+        for path, values in series.items():
+            rr.send_columns(path, indexes=tc, columns=rr.Scalars.columns(scalars=values), recording=rec)
+
+    def log_summary(self, summary_json: str) -> None:
+        self.rec.log("summary", rr.TextDocument(summary_json, media_type="text/plain"), static=True)
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()

@@ -1,0 +1,219 @@
+"""One run, end to end: scenario -> problem -> plan -> drive -> recording + pictures + summary.
+
+Every outcome except bad input (a `ConfigError`, raised before anything is written)
+ends with a summary JSON. Ctrl-C at any point closes the recording properly and
+writes a summary with status ``interrupted``.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import bspline
+from .config import Scenario
+from .planner import PathFitness, PlanResult, plan
+from .problem import PlanningProblem, build_problem
+from .summary import SCHEMA, plan_section, sim_section, write_json_atomic
+
+EXIT = {"reached": 0, "planned": 0, "not_reached": 1, "collision": 1, "no_path": 3, "plan_failed": 4, "interrupted": 130}
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    rrd: Path | None
+    summary: Path
+    no_sim: bool = False
+    spawn: bool = False
+    export_mjcf: Path | None = None
+    viewer: bool = False
+    quiet: bool = False
+    pictures: bool = True
+
+
+@dataclass
+class RunOutcome:
+    status: str
+    exit_code: int
+    summary: dict
+    plan: PlanResult | None = None
+    sim: object | None = None
+    problem: PlanningProblem | None = None
+    files: list[Path] = field(default_factory=list)
+
+
+def resolved_yaml(scn: Scenario) -> str:
+    doc = scn.model_dump(mode="json", exclude={"base_dir", "source"})
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+def _progress(total, desc, unit, quiet):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=quiet, leave=False, dynamic_ncols=True, mininterval=0.2)
+
+
+def _sampler(problem: PlanningProblem, n_waypoints: int, degree: int):
+    """Decode genes for display: ``(k, 2n)`` -> ``(k, POP_SAMPLES, 2)``."""
+    from .recording import POP_SAMPLES
+
+    def sample(X):
+        ctrl = bspline.control_polygon(problem.start_xy_m, problem.goal_xy_m, X)
+        return bspline.evaluate(ctrl, degree, POP_SAMPLES)
+
+    return sample
+
+
+def _population_sorted(problem: PlanningProblem, pr: PlanResult, cfg):
+    """Per recorded generation, the population with its fittest member first."""
+    if not pr.population_genes:
+        return pr
+    out = []
+    cache: dict[int, PathFitness] = {}
+    for g, X in pr.population_genes:
+        n = X.shape[1] // 2
+        fit = cache.setdefault(n, PathFitness(problem, n, cfg))
+        order = np.argsort(fit.terms(X)["fitness"], kind="stable")
+        out.append((g, X[order]))
+    pr.population_genes = out
+    return pr
+
+
+def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningProblem | None = None) -> RunOutcome:
+    t_start = time.perf_counter()
+    problem = problem or build_problem(scn)
+    grid = problem.grid
+    seed = scn.planner.seed
+    rng = np.random.default_rng(seed)
+    rec = None
+    if opts.rrd is not None or opts.spawn:
+        from .recording import Recorder
+
+        rec = Recorder(opts.rrd, spawn=opts.spawn, grid=grid, name=scn.name, seed=seed)
+        rec.log_inputs(scenario_text, resolved_yaml(scn), problem.start_xy_m, problem.goal_xy_m)
+    summary = {
+        "schema": SCHEMA, "scenario": scn.name, "status": "interrupted", "seed": seed,
+        "map": {"width": grid.width, "height": grid.height, "resolution": grid.resolution_m,
+                "origin": [grid.origin_xy_m[0], grid.origin_xy_m[1]], "source": grid.source, **grid.counts()},
+        "start": {"cell": np.round(problem.start_cell, 3).tolist(), "world": np.round(problem.start_xy_m, 4).tolist()},
+        "goal": {"cell": np.round(problem.goal_cell, 3).tolist(), "world": np.round(problem.goal_xy_m, 4).tolist()},
+        "robot": {"radius_m": problem.radius_m, "margin_m": scn.robot.margin},
+        "planner": {"preset": scn.planner.preset},
+        "controller": {"type": scn.controller.type, "pose_source": scn.controller.pose_source},
+        "plan": None, "sim": None,
+        "rrd": str(opts.rrd) if opts.rrd is not None else None,
+        "versions": _versions(),
+    }
+    pr = sim = None
+    files: list[Path] = []
+    status = "interrupted"
+    try:
+        bar = _progress(scn.planner.max_generations, "GA", "gen", opts.quiet)
+        last = [0]
+
+        def on_gen(g, X, F):
+            bar.update(max(0, g - last[0]))
+            last[0] = g
+            bar.set_postfix(best=f"{F.min() / grid.resolution_m:.1f}", refresh=False)
+
+        try:
+            pr = plan(problem, scn.planner, rng, keep_population=rec is not None or opts.pictures, on_generation=on_gen)
+        finally:
+            bar.close()
+        summary["plan"] = plan_section(pr, problem.cspace.stats())
+        status = pr.status
+        if rec is not None:
+            pr = _population_sorted(problem, pr, scn.planner)
+            rec.log_plan(pr, _sampler(problem, pr.n_waypoints, pr.degree))
+        if pr.feasible:
+            from .scene import WALL_HEIGHT_M, build_scene
+            from .sim import limits_from, simulate, start_yaw
+            from .trajectory import profile
+
+            prof = profile(pr.path_xy_m, limits_from(scn.controller))
+            yaw0 = start_yaw(scn, prof)
+            f = scn.faults
+            scene = build_scene(grid, prof.xy_m[0], yaw0, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
+                                left_wheel_radius_scale=1.0 + f.wheel_radius_error)
+            if rec is not None:
+                rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M)
+            if opts.export_mjcf is not None:
+                opts.export_mjcf.parent.mkdir(parents=True, exist_ok=True)
+                opts.export_mjcf.write_text(scene.to_xml())
+                files.append(opts.export_mjcf)
+            if opts.no_sim:
+                status = "planned"
+            else:
+                sbar = _progress(int(math.ceil(scn.sim.max_time)), "drive", "sim s", opts.quiet)
+                try:
+                    sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, scene=scene, viewer=opts.viewer,
+                                   on_progress=lambda t: sbar.update(1))
+                finally:
+                    sbar.close()
+                summary["sim"] = sim_section(sim)
+                status = sim.status
+                if rec is not None and sim.log is not None:
+                    from .sim import sonar_poses
+
+                    rec.log_sim(sim.log, sonar_poses(scene.model))
+                if status == "interrupted":
+                    raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        status = "interrupted"
+    finally:
+        summary["status"] = status
+        summary["wall_time_s"] = round(time.perf_counter() - t_start, 4)
+        if rec is not None:
+            import json
+
+            rec.log_summary(json.dumps({k: v for k, v in summary.items() if k != "plan"} | {"plan": _brief(summary.get("plan"))}, indent=1))
+            rec.close()
+            files.append(opts.rrd) if opts.rrd is not None else None
+        if opts.pictures and pr is not None and len(pr.path_xy_m):
+            files += _pictures(opts.summary, scn, problem, pr, sim)
+        write_json_atomic(opts.summary, summary)
+        files.append(opts.summary)
+    return RunOutcome(status, EXIT[status], summary, pr, sim, problem, files)
+
+
+def _brief(plan_doc):
+    if not plan_doc:
+        return plan_doc
+    return {k: v for k, v in plan_doc.items() if k not in ("path_world", "history")}
+
+
+def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: PlanResult, sim) -> list[Path]:
+    from .plots import convergence_png, plan_png
+
+    base = summary_path.with_suffix("")
+    p1, p2 = Path(f"{base}_plan.png"), Path(f"{base}_convergence.png")
+    pop = None
+    if pr.population_genes:
+        _, X = pr.population_genes[-1]
+        pop = _sampler(problem, X.shape[1] // 2, pr.degree)(X)
+    driven = sim.log.true_pose[:, :2] if sim is not None and sim.log is not None else None
+    title = f"{scn.name}: length {pr.length_m:.2f} m, fitness {pr.fitness:.1f} cells, {pr.generations} generations, {pr.evaluations} evaluations"
+    plan_png(p1, problem.grid, pr, problem.start_xy_m, problem.goal_xy_m, pop, driven, title)
+    convergence_png(p2, pr.history, f"{scn.name} ({scn.planner.preset} preset, seed {scn.planner.seed})")
+    return [p1, p2]
+
+
+def _versions() -> dict:
+    import mujoco
+
+    from . import __version__
+
+    out = {"gaplan_mj": __version__, "python": platform.python_version(), "numpy": np.__version__, "mujoco": mujoco.__version__}
+    try:
+        import rerun
+
+        out["rerun"] = rerun.__version__
+    except ImportError:
+        pass
+    return out

@@ -1,0 +1,88 @@
+"""The summary JSON (CONTRACT §3, ``schema: 1``), built from the typed results and
+written atomically: a temporary file in the same folder, then a rename."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEMA = 1
+
+
+def _num(x: float | None, nd: int = 6) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return round(x, nd) if math.isfinite(x) else None
+
+
+def _pts(a: np.ndarray, nd: int = 4) -> list[list[float]]:
+    return np.round(np.asarray(a, float).reshape(-1, 2), nd).tolist()
+
+
+def plan_section(plan, cspace_stats) -> dict[str, Any]:
+    h = plan.history
+    return {
+        "feasible": bool(plan.feasible),
+        "fitness": _num(plan.fitness, 4),
+        "length_m": _num(plan.length_m, 4),
+        "min_clearance_m": _num(plan.min_clearance_m, 4),
+        "generations": int(plan.generations),
+        "evaluations": int(plan.evaluations),
+        "stop_reason": plan.stop_reason,
+        "time_s": _num(plan.time_s, 4),
+        "message": plan.message,
+        "n_waypoints": int(plan.n_waypoints),
+        "degree": int(plan.degree),
+        "alpha_cells": _num(plan.alpha_cells, 3),
+        "waypoints_world": _pts(plan.waypoints_xy_m),
+        "path_world": _pts(plan.path_xy_m),
+        "history": {k: [_num(v, 4) for v in np.asarray(h.get(k, []), float)] for k in ("best", "mean", "worst", "evaluations", "diversity")},
+        "cspace": {
+            "representation": cspace_stats.representation, "memory_bytes": int(cspace_stats.nbytes),
+            "build_time_s": _num(cspace_stats.build_time_s, 4), "free_cells": int(cspace_stats.free_cells),
+            "components": int(cspace_stats.components),
+        },
+    }
+
+
+def sim_section(res) -> dict[str, Any]:
+    return {
+        "reached": bool(res.reached),
+        "reach_time_s": _num(res.reach_time_s, 4),
+        "collisions": int(res.collisions),
+        "max_crosstrack_m": _num(res.max_crosstrack_m, 5),
+        "rms_crosstrack_m": _num(res.rms_crosstrack_m, 5),
+        "final_distance_m": _num(res.final_distance_m, 5),
+        "min_time_s": _num(res.min_time_s, 4),
+        "sim_time_s": _num(res.sim_time_s, 4),
+        "wall_time_s": _num(res.wall_time_s, 4),
+        "min_clearance_m": _num(res.min_clearance_m, 4),
+        "odometry_drift_m": _num(res.odometry_drift_m, 5),
+        "realtime_factor": _num(res.realtime_factor, 2),
+        "steps": int(res.steps),
+        "start_yaw_deg": _num(math.degrees(res.start_yaw_rad), 3),
+        "events": list(res.events),
+    }
+
+
+def write_json_atomic(path: Path, doc: dict) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent))
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(doc, fh, indent=1)
+            fh.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
