@@ -37,8 +37,9 @@ from .maps import OccupancyGrid
 SUBCELL = 4
 #: Above this many lattice nodes ``auto`` chooses ``sparse`` (80 MB of float32).
 DENSE_MAX_NODES = 20_000_000
-#: Touching is allowed: overlap means closer than the radius by more than this [m].
-EPS_M = 1e-9
+#: Touching is allowed: overlap means closer than the radius by more than this [m]
+#: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
+EPS_M = 1e-6
 ARIA_ROBOT_RADIUS_M = 0.18
 
 

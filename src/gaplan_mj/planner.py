@@ -6,6 +6,10 @@ the fitness of Eq. 2 is measured on its samples:
 
     F = PL + alpha * (samples in collision)
 
+"Samples in collision" is measured as the report samples, at uniform intervals of
+``max_step`` (half the smaller of cell size and robot radius): the spline's arc length
+in collision over that interval, rounded up.
+
 with ``alpha = (n + 1) * map diagonal``: no feasible spline can be longer than its
 control polygon, whose ``n + 1`` segments each fit in the map, so every infeasible
 individual ranks below every feasible one. Fitness is reported in cells, the report's
@@ -138,7 +142,12 @@ class PathFitness:
             else:
                 clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
             length[idx] = seg.sum(axis=0) * unit
-            hits[idx] = (clr < self.radius - EPS_M).sum(axis=0)
+            # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
+            # in collision over the sample interval, rounded up — >= 1 iff any sample collides,
+            # and independent of how this evaluation happened to spread its samples.
+            coll = (clr < self.radius - EPS_M).astype(np.float64)
+            coll_len = (0.5 * (coll[1:] + coll[:-1]) * seg).sum(axis=0) * unit
+            hits[idx] = np.ceil(coll_len / self.max_step_m - 1e-9).astype(np.int64)
             min_clr[idx] = clr.min(axis=0)
             if self.clearance_weight > 0:
                 short = np.maximum(0.0, self.radius + self.clearance_target - clr[1:])

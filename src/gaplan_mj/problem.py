@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Scenario
-from .cspace import CSpace, robot_radius_m
+from .cspace import EPS_M, CSpace, robot_radius_m
 from .exceptions import ConfigError
 from .maps import OccupancyGrid, load_map_file, parse_inline_grid
 
@@ -79,7 +79,7 @@ def build_problem(scn: Scenario, grid: OccupancyGrid | None = None) -> PlanningP
         xy = getattr(scn, key)
         w = to_world(scn, grid, xy, key)
         c = float(cs.clearance(w[None])[0])
-        if c < radius - 1e-9:
+        if c < radius - EPS_M:
             raise ConfigError(
                 f"{scn.source}: {key}: {list(xy)} ({scn.units}) is in collision: clearance {c:.3f} m, "
                 f"the robot needs {radius:.3f} m (radius 0.18 + margin {scn.robot.margin:g})"

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .cspace import CSpace
+from .cspace import EPS_M, CSpace
 
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
@@ -59,7 +59,7 @@ def segment_free(cs: CSpace, a, b, clearance_m: float, step_m: float | None = No
     step = step_m or 0.5 * min(cs.resolution_m, cs.radius_m)
     n = max(2, int(np.ceil(np.linalg.norm(np.asarray(b) - a) / step)) + 1)
     pts = a + np.linspace(0.0, 1.0, n)[:, None] * (np.asarray(b) - a)
-    return bool((cs.clearance(pts) >= clearance_m - 1e-9).all())
+    return bool((cs.clearance(pts) >= clearance_m - EPS_M).all())
 
 
 def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
@@ -70,7 +70,7 @@ def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
     ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
     jj, ii = np.meshgrid(np.arange(nx), np.arange(ny))
     xy = lo + np.column_stack([jj.ravel(), ii.ravel()]) * spacing_m
-    free = (cs.clearance(xy) >= clearance_m - 1e-9).reshape(ny, nx)
+    free = (cs.clearance(xy) >= clearance_m - EPS_M).reshape(ny, nx)
     ids = -np.ones((ny, nx), np.int64)
     ids[free] = np.arange(int(free.sum()))
     pad = np.pad(ids, 1, constant_values=-1)
@@ -91,7 +91,7 @@ def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
     node_xy = xy[free.ravel()]
     if r.size:
         mid = 0.5 * (node_xy[r] + node_xy[c])
-        ok = cs.clearance(mid) >= clearance_m - 1e-9
+        ok = cs.clearance(mid) >= clearance_m - EPS_M
         r, c, wt = r[ok], c[ok], wt[ok]
     n = node_xy.shape[0]
     graph = coo_matrix((wt, (r, c)), shape=(n, n)).tocsr()
@@ -131,7 +131,7 @@ def string_pull(cs: CSpace, pts: np.ndarray, clearance_m: float, window: int = 4
         first = np.cumsum(k) - k
         u = (np.arange(owner.size) - first[owner]) / (k[owner] - 1)
         samples = pts[i] + u[:, None] * seg[owner]
-        bad = cs.clearance(samples) < clearance_m - 1e-9
+        bad = cs.clearance(samples) < clearance_m - EPS_M
         blocked = np.zeros(js.size, bool)
         np.logical_or.at(blocked, owner, bad)
         visible = np.flatnonzero(~blocked)

@@ -1,0 +1,27 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+MAPS = SCENARIOS / "maps"
+
+
+@pytest.fixture(scope="session")
+def root() -> Path:
+    return ROOT
+
+
+def exact_clearance(grid, pts: np.ndarray) -> np.ndarray:
+    """Brute force: distance from each point to the nearest blocked square or the map's
+    outside (a ring of blocked cells), by checking every blocked square."""
+    b = np.pad(grid.blocked, 1, constant_values=True)
+    rr, cc = np.nonzero(b)
+    h = grid.resolution_m
+    cen = np.asarray(grid.origin_xy_m) - h + (np.column_stack([cc, rr]) + 0.5) * h
+    out = np.empty(len(pts))
+    for i in range(0, len(pts), 512):
+        e = np.maximum(np.abs(pts[i : i + 512, None, :] - cen[None]) - 0.5 * h, 0.0)
+        out[i : i + 512] = np.sqrt((e * e).sum(axis=2)).min(axis=1)
+    return out

@@ -1,0 +1,50 @@
+"""B-spline decoding against scipy's own evaluation, and the sampling bound."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline
+
+from gaplan_mj import bspline
+
+
+@pytest.mark.parametrize("n_ctrl, degree", [(7, 3), (4, 3), (3, 3), (12, 5), (5, 1), (9, 2)])
+def test_matches_scipy(n_ctrl, degree):
+    rng = np.random.default_rng(0)
+    ctrl = rng.random((3, n_ctrl, 2))
+    pts = bspline.evaluate(ctrl, degree, 101)
+    k = bspline.effective_degree(n_ctrl, degree)
+    t = bspline.clamped_knots(n_ctrl, k)
+    u = np.linspace(0, 1, 101)
+    for i in range(3):
+        np.testing.assert_allclose(pts[i], BSpline(t, ctrl[i], k)(u), atol=1e-12)
+        np.testing.assert_allclose(pts[i, 0], ctrl[i, 0])  # clamped: starts at S ...
+        np.testing.assert_allclose(pts[i, -1], ctrl[i, -1])  # ... and ends at G
+
+
+def test_greville_gives_uniform_speed_on_a_line():
+    n = 9
+    g = bspline.greville(n, 3)
+    ctrl = np.column_stack([g * 10.0, np.zeros(n)])[None]
+    pts = bspline.evaluate(ctrl, 3, 201)
+    np.testing.assert_allclose(np.diff(pts[0, :, 0]), 10.0 / 200, atol=1e-9)
+
+
+def test_sample_bound_holds():
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        ctrl = rng.random((5, 8, 2)) * 10
+        ctrl[:, 2:5] = ctrl[:, 2:3]  # repeated control points: very uneven speed
+        for limit in (0.05, 0.01):
+            pts = bspline.sample_dense_enough(ctrl, 3, limit)
+            assert np.linalg.norm(np.diff(pts, axis=1), axis=2).max() <= limit + 1e-12
+            speeds = bspline.span_speeds(ctrl, 3)
+            per = bspline.span_counts(speeds.max(axis=0), limit)
+            B = bspline.span_basis(8, 3, per)
+            p2 = B @ ctrl
+            assert np.linalg.norm(np.diff(p2, axis=1), axis=2).max() <= limit + 1e-12
+
+
+def test_span_basis_rows_are_a_partition_of_unity():
+    B = bspline.span_basis(10, 3, (3, 1, 4, 2, 5, 1, 2))
+    np.testing.assert_allclose(B.sum(axis=1), 1.0)
+    assert B.shape == (3 + 1 + 4 + 2 + 5 + 1 + 2 + 1, 10)

@@ -1,0 +1,85 @@
+"""C-space queries against brute force, dense against sparse, and reachability."""
+
+import numpy as np
+import pytest
+
+from conftest import exact_clearance
+from gaplan_mj.cspace import CSpace, dilate_disc
+from gaplan_mj.maps import OccupancyGrid
+
+
+def random_grid(h_m, seed=0, shape=(30, 40), p=0.08):
+    rng = np.random.default_rng(seed)
+    occ = np.where(rng.random(shape) < p, 100, 0).astype(np.int8)
+    return OccupancyGrid(occ, h_m, (1.0, -2.0))
+
+
+@pytest.mark.parametrize("h_m", [0.5, 0.25, 0.05, 0.02])
+def test_clearance_within_a_quarter_cell_of_brute_force(h_m):
+    g = random_grid(h_m)
+    rng = np.random.default_rng(1)
+    w, h = g.size_m
+    pts = np.column_stack([rng.uniform(1.0, 1.0 + w, 4000), rng.uniform(-2.0, -2.0 + h, 4000)])
+    ex = exact_clearance(g, pts)
+    for rep in ("dense", "sparse"):
+        cs = CSpace(g, 0.21, rep)
+        assert np.abs(cs.clearance(pts) - ex).max() <= 0.25 * h_m, rep
+
+
+def test_dense_exact_at_cell_centres_and_agrees_with_sparse():
+    g = random_grid(0.5, seed=3)
+    yy, xx = np.mgrid[0 : g.height, 0 : g.width]
+    centres = g.cell_to_world(np.column_stack([xx.ravel(), yy.ravel()]))
+    d, s = CSpace(g, 0.21, "dense"), CSpace(g, 0.21, "sparse")
+    np.testing.assert_allclose(d.clearance(centres), exact_clearance(g, centres), atol=1e-6)
+    assert (d.is_free(centres) == s.is_free(centres)).mean() == 1.0
+
+
+def test_free_cells_exact_disc_overlap():
+    g = random_grid(0.05, seed=5)
+    cs = CSpace(g, 0.21)
+    yy, xx = np.mgrid[0 : g.height, 0 : g.width]
+    centres = g.cell_to_world(np.column_stack([xx.ravel(), yy.ravel()]))
+    np.testing.assert_array_equal(cs.free_cells.ravel(), exact_clearance(g, centres) >= 0.21 - 1e-9)
+
+
+def test_dilate_disc_by_hand():
+    b = np.zeros((9, 9), bool)
+    b[4, 4] = True
+    # radius 1.2 cells: a centre at offset (1, 0) is 0.5 from the square -> hit; (1, 1) is 0.707 -> hit;
+    # (2, 0) is 1.5 -> free; (2, 1) is hypot(1.5, 0.5) = 1.58 -> free
+    d = dilate_disc(b, 1.2)
+    assert d[4, 5] and d[5, 5] and not d[4, 6] and not d[5, 6] and d.sum() == 9
+
+
+def test_outside_the_map_is_blocked():
+    g = OccupancyGrid(np.zeros((10, 10), np.int8), 0.1)
+    cs = CSpace(g, 0.21)
+    assert not cs.is_free(np.array([[0.1, 0.5], [-1.0, 0.5]])).any()
+    assert cs.is_free(np.array([[0.5, 0.5]]))[0]
+    assert cs.clearance(np.array([[0.5, 0.5]]))[0] == pytest.approx(0.5, abs=0.02)
+
+
+def door_map(door_cells):
+    occ = np.zeros((40, 60), np.int8)
+    occ[:, 29:31] = 100
+    if door_cells:
+        occ[20 : 20 + door_cells, 29:31] = 0
+    return OccupancyGrid(occ, 0.05)
+
+
+@pytest.mark.parametrize("door_cells, connected", [(0, False), (8, False), (9, True)])
+def test_reachability_through_a_door(door_cells, connected):
+    # disc diameter 0.42 m: an 8-cell (0.40 m) door is closed, a 9-cell (0.45 m) one is open
+    cs = CSpace(door_map(door_cells), 0.21)
+    assert cs.connected(np.array([0.5, 1.0]), np.array([2.5, 1.0])) is connected
+
+
+def test_sparse_chosen_for_large_maps_and_memory_budget():
+    from gaplan_mj.exceptions import ConfigError
+
+    big = OccupancyGrid(np.zeros((2500, 2500), np.int8), 0.05)
+    cs = CSpace(big, 0.21)
+    assert cs.representation == "sparse"
+    with pytest.raises(ConfigError, match="over map.max_memory_mb"):
+        CSpace(big, 0.21, "dense", max_memory_mb=64)

@@ -1,0 +1,152 @@
+"""The path planner: Eq. 2 by hand, vectorised = loop, quality against fast marching."""
+
+import time
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline
+
+from conftest import SCENARIOS, exact_clearance
+from gaplan_mj import bspline
+from gaplan_mj.config import load_scenario, parse_scenario
+from gaplan_mj.planner import PathFitness, plan
+from gaplan_mj.problem import build_problem
+
+
+def inline_problem(rows, start, goal, res=0.1, **planner):
+    raw = {"map": {"grid": rows, "resolution": res}, "units": "metres", "start": start, "goal": goal, "planner": planner}
+    scn = parse_scenario(raw, source="t.yaml")
+    return build_problem(scn), scn
+
+
+EMPTY = ["." * 30] * 20
+
+
+def test_fitness_of_a_straight_path_is_its_length():
+    pb, scn = inline_problem(EMPTY, [0.5, 1.0], [2.5, 1.0])
+    fit = PathFitness(pb, 3, scn.planner)
+    genes = np.array([[1.0, 1.0, 1.5, 1.0, 2.0, 1.0]])
+    t = fit.terms(genes)
+    assert t["length"][0] == pytest.approx(2.0, abs=1e-9) and t["hits"][0] == 0
+    assert t["fitness"][0] == pytest.approx(2.0, abs=1e-9)
+    # alpha exceeds any feasible length: (n + 1) x diagonal
+    assert fit.alpha_m == pytest.approx(4 * np.hypot(3.0, 2.0))
+
+
+def test_collision_penalty_counts_samples_in_collision():
+    rows = ["." * 30] * 20
+    rows = [r[:14] + "##" + r[16:] if 5 <= i <= 14 else r for i, r in enumerate(rows)]
+    pb, scn = inline_problem(rows, [0.5, 1.0], [2.5, 1.0])
+    fit = PathFitness(pb, 3, scn.planner)
+    genes = np.array([[1.0, 1.0, 1.5, 1.0, 2.0, 1.0]])
+    t = fit.terms(genes)
+    # by hand: the straight spline y = 1.0 crosses the wall x in [1.4, 1.6] with the disc of 0.21 m,
+    # so it is in collision for x in (1.19, 1.81): 0.62 m, over samples 0.05 m apart -> 13 (rounded up)
+    assert fit.max_step_m == pytest.approx(0.05)
+    assert int(t["hits"][0]) == 13
+    pts = fit.samples(genes)[0]
+    inside = exact_clearance(pb.grid, pts) < pb.radius_m - 1e-6
+    assert pts[inside, 0].min() == pytest.approx(1.19, abs=0.03) and pts[inside, 0].max() == pytest.approx(1.81, abs=0.03)
+    assert t["fitness"][0] == pytest.approx(t["length"][0] + fit.alpha_m * t["hits"][0])
+
+
+def loop_fitness(pb, scn, n, genes):
+    """A straightforward per-individual fitness with scipy's BSpline: the reference."""
+    fit = PathFitness(pb, n, scn.planner)
+    out = []
+    for g in genes:
+        ctrl = np.vstack([pb.start_xy_m, g.reshape(-1, 2), pb.goal_xy_m])
+        k = bspline.effective_degree(len(ctrl), 3)
+        spl = BSpline(bspline.clamped_knots(len(ctrl), k), ctrl, k)
+        m = int(bspline.samples_needed(ctrl[None], 3, fit.max_step_m)[0])
+        pts = spl(np.linspace(0, 1, m + 1))
+        L = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+        coll = (pb.cspace.clearance(pts) < pb.radius_m - 1e-6).astype(float)
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        hits = np.ceil((0.5 * (coll[1:] + coll[:-1]) * seg).sum() / fit.max_step_m - 1e-9)
+        out.append((L, hits))
+    return np.array(out)
+
+
+def test_vectorised_fitness_equals_the_loop():
+    scn = load_scenario(SCENARIOS / "s2.yaml")
+    pb = build_problem(scn)
+    rng = np.random.default_rng(0)
+    fit = PathFitness(pb, 5, scn.planner)
+    genes = rng.uniform(fit.xl, fit.xu, (24, 10))
+    t = fit.terms(genes)
+    ref = loop_fitness(pb, scn, 5, genes)
+    # lengths of finer samplings differ by the chord error only
+    np.testing.assert_allclose(t["length"], ref[:, 0], rtol=2e-4)
+    # collision counts: equal up to where the two samplings cross each obstacle edge
+    assert (ref[:, 1] > 0).sum() >= 20
+    np.testing.assert_allclose(t["hits"], ref[:, 1], rtol=0.02, atol=2)
+    assert ((t["hits"] == 0) == (ref[:, 1] == 0)).all()
+
+
+@pytest.mark.parametrize("name", ["s1", "s2", "s3"])
+def test_default_preset_is_near_the_geodesic(name):
+    from gaplan_mj.geodesic import geodesic_length
+
+    scn = load_scenario(SCENARIOS / f"{name}.yaml")
+    pb = build_problem(scn)
+    ref = geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m)
+    r = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
+    assert r.feasible and r.status == "planned" and r.collisions == 0
+    assert r.length_m <= 1.05 * ref
+    assert r.min_clearance_m >= pb.radius_m - 1e-6
+    # the final spline is re-validated at 4x density
+    fit = PathFitness(pb, r.n_waypoints, scn.planner)
+    assert fit.terms(r.waypoints_xy_m.reshape(1, -1), density=4)["hits"][0] == 0
+    h = r.history
+    assert len(h["best"]) == r.generations + 1 and h["evaluations"][-1] == r.evaluations
+    assert np.all(np.diff(h["best_so_far"]) <= 1e-9)
+
+
+def test_same_seed_bit_identical():
+    scn = load_scenario(SCENARIOS / "s3.yaml")
+    pb = build_problem(scn)
+    a = plan(pb, scn.planner, np.random.default_rng(5), keep_population=False)
+    b = plan(pb, scn.planner, np.random.default_rng(5), keep_population=False)
+    c = plan(pb, scn.planner, np.random.default_rng(6), keep_population=False)
+    np.testing.assert_array_equal(a.waypoints_xy_m, b.waypoints_xy_m)
+    assert a.fitness == b.fitness and a.evaluations == b.evaluations
+    assert not np.array_equal(a.waypoints_xy_m, c.waypoints_xy_m)
+
+
+def test_no_path_is_proven_quickly():
+    rows = ["." * 30] * 20
+    rows = [r[:14] + "##" + r[16:] for r in rows]
+    pb, scn = inline_problem(rows, [0.5, 1.0], [2.5, 1.0])
+    r = plan(pb, scn.planner, np.random.default_rng(0))
+    assert r.status == "no_path" and r.evaluations == 0
+
+
+def test_no_path_on_8room_at_its_native_resolution():
+    # 0.25 m/cell: every door is one cell, narrower than the 0.36 m robot
+    raw = {"map": {"file": "maps/movingai_rooms_8room_000/8room_000.map", "resolution": 0.25},
+           "units": "cells", "start": [3, 3], "goal": [12, 3]}
+    scn = parse_scenario(raw, source="t.yaml", base_dir=SCENARIOS)
+    pb = build_problem(scn)
+    assert plan(pb, scn.planner, np.random.default_rng(0)).status == "no_path"
+
+
+def test_plan_failed_when_fixed_waypoints_cannot_turn_enough():
+    # a zig-zag corridor: two waypoints and no growing cannot make it
+    # bottom-first rows at 0.2 m: corridors 0.6 m wide joined by 1.8 m gaps at opposite ends
+    rows = ["#" * 40] + ["#" + "." * 38 + "#"] * 3 + ["#" * 30 + "." * 9 + "#"] + ["#" + "." * 38 + "#"] * 3 + \
+           ["#" + "." * 9 + "#" * 30] + ["#" + "." * 38 + "#"] * 3 + ["#" * 40]
+    pb, scn = inline_problem(rows[::-1], [0.5, 0.5], [0.5, 2.1], res=0.2, preset="seed", waypoints=1,
+                             max_generations=20, min_generations=5, init_budget=400)
+    r = plan(pb, scn.planner, np.random.default_rng(0), keep_population=False)
+    assert r.status == "plan_failed" and not r.feasible and "tried" in r.message
+    grown = plan(pb, scn.planner.model_copy(update={"grow_waypoints": True}), np.random.default_rng(0), keep_population=False)
+    assert grown.status == "planned" and grown.n_waypoints > 2
+
+
+def test_sparse_representation_plans_the_same_map():
+    scn = load_scenario(SCENARIOS / "s3.yaml", ["map.representation=sparse"])
+    pb = build_problem(scn)
+    assert pb.cspace.representation == "sparse"
+    r = plan(pb, scn.planner, np.random.default_rng(1), keep_population=False)
+    assert r.feasible and r.length_m < 7.4
