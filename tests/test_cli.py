@@ -1,0 +1,152 @@
+"""The command line of CONTRACT §1: exit codes, summary fields, the recording."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, SCENARIOS
+from gaplan_mj.cli import main
+
+REQUIRED = {
+    "schema": int, "scenario": str, "status": str, "seed": int, "map": dict, "start": dict, "goal": dict, "plan": (dict, type(None)),
+    "sim": (dict, type(None)), "rrd": (str, type(None)),
+}
+PLAN = {"feasible": bool, "fitness": (float, type(None)), "length_m": float, "min_clearance_m": float, "generations": int,
+        "evaluations": int, "stop_reason": str, "time_s": float, "waypoints_world": list, "path_world": list, "history": dict}
+SIM = {"reached": bool, "reach_time_s": (float, type(None)), "collisions": int, "max_crosstrack_m": float, "rms_crosstrack_m": float,
+       "final_distance_m": float, "min_time_s": float, "sim_time_s": float, "wall_time_s": float}
+
+
+def check_types(doc, spec):
+    for k, t in spec.items():
+        assert k in doc, k
+        assert isinstance(doc[k], t), (k, type(doc[k]))
+
+
+@pytest.fixture(scope="module")
+def s2_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("s2")
+    code = main([str(SCENARIOS / "s2.yaml"), "--out", str(out / "s2.rrd"), "--summary", str(out / "s2.json"), "--quiet"])
+    return code, out
+
+
+def test_s2_summary(s2_run):
+    code, out = s2_run
+    assert code == 0
+    doc = json.loads((out / "s2.json").read_text())
+    check_types(doc, REQUIRED)
+    check_types(doc["plan"], PLAN)
+    check_types(doc["sim"], SIM)
+    assert doc["schema"] == 1 and doc["status"] == "reached" and doc["scenario"] == "s2"
+    assert doc["map"] == {**doc["map"], "width": 441, "height": 539, "resolution": 0.02, "origin": [0.0, 0.0]}
+    assert doc["start"]["cell"] == [125.0, 250.0] and doc["start"]["world"] == [2.51, 5.01]
+    assert doc["goal"]["world"] == [8.51, 8.51]
+    h = doc["plan"]["history"]
+    assert len(h["best"]) == len(h["mean"]) == len(h["evaluations"]) == doc["plan"]["generations"] + 1
+    p = np.array(doc["plan"]["path_world"])
+    assert np.allclose(p[0], [2.51, 5.01], atol=1e-3) and np.allclose(p[-1], [8.51, 8.51], atol=1e-3)
+    assert doc["plan"]["length_m"] == pytest.approx(np.linalg.norm(np.diff(p, axis=0), axis=1).sum(), rel=1e-3)
+    assert (out / "s2_plan.png").stat().st_size > 10_000 and (out / "s2_convergence.png").stat().st_size > 10_000
+
+
+def test_s2_recording_reads_back(s2_run):
+    from rerun.chunk import RrdReader
+
+    _, out = s2_run
+    r = RrdReader(out / "s2.rrd")
+    assert len(r.recordings()) == 1 and len(r.blueprints()) == 1
+    rows = {}
+    for line in r.store().summary().splitlines():
+        path, rest = line.split(" rows=")
+        n = int(rest.split()[0]) if "static=False" in line else 0  # static rows carry styles only
+        rows[path] = rows.get(path, 0) + n
+        if path in ("/top/map", "/config/scenario", "/config/resolved", "/world/walls"):
+            assert "static=True" in line
+    doc = json.loads((out / "s2.json").read_text())
+    gens, sim_s = doc["plan"]["generations"], doc["sim"]["sim_time_s"]
+    assert rows["/plots/fitness/best"] == gens + 1
+    assert rows["/top/plan/population"] == gens + 1
+    assert rows["/top/robot"] == pytest.approx(sim_s * 50, abs=2)
+    assert rows["/top/sonar"] == rows["/top/robot"] and rows["/world/robot"] == rows["/top/robot"]
+    for e in ("/top/map", "/top/plan/smoothed", "/top/ghost", "/top/odometry", "/world/walls", "/world/map",
+              "/plots/tracking/crosstrack_m", "/plots/wheels/left_cmd", "/plots/sonar/0", "/summary"):
+        assert e in rows, e
+    text = r.store().summary()
+    assert "timelines=['generation']" in text and "timelines=['sim_time']" in text
+    res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(out / "s2.rrd")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+def test_config_document_reproduces_the_run(s2_run):
+    """The resolved config stored in the recording is itself a valid scenario."""
+    import yaml
+    from rerun.chunk import RrdReader
+
+    from gaplan_mj.config import parse_scenario
+
+    _, out = s2_run
+    r = RrdReader(out / "s2.rrd")
+    texts = []
+    for chunk in r.stream().to_chunks():
+        if str(chunk.entity_path) == "/config/resolved":
+            batch = chunk.to_record_batch()
+            col = [c for c in batch.schema.names if c.endswith("TextDocument:text")][0]
+            texts.append(batch.column(col).to_pylist()[0][0])
+    assert texts
+    scn = parse_scenario(yaml.safe_load(texts[0]), source="from-rrd", base_dir=SCENARIOS)
+    assert scn.planner.seed == 1 and scn.name == "s2" and tuple(scn.goal) == (425.0, 425.0)
+
+
+def cli(args, tmp_path):
+    res = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), *args, "--quiet",
+                          "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
+                         capture_output=True, text=True, cwd=tmp_path)
+    return res
+
+
+def test_exit_2_misspelt_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((SCENARIOS / "s2.yaml").read_text().replace("map: maps/lab.yaml", f"map: {SCENARIOS}/maps/lab.yaml").replace("seed: 1", "sed: 1"))
+    res = cli([str(bad)], tmp_path)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [f"gaplan-run: error: {bad}: planner.sed: unknown key (did you mean 'seed'?)"]
+    assert "Traceback" not in res.stderr and not (tmp_path / "out.json").exists() and not (tmp_path / "out.rrd").exists()
+
+
+def test_exit_3_no_path(tmp_path):
+    s = tmp_path / "walled.yaml"
+    s.write_text("map: {grid: ['..........', '.....#....', '.....#....', '.....#....'], resolution: 0.5}\n"
+                 "units: cells\nstart: [1, 1]\ngoal: [8, 1]\n")
+    s.write_text(s.read_text().replace("'..........'", "'.....#....'"))
+    res = cli([str(s)], tmp_path)
+    assert res.returncode == 3
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["status"] == "no_path" and doc["sim"] is None
+
+
+def test_exit_4_plan_failed(tmp_path):
+    rows = ["#" * 40] + ["#" + "." * 38 + "#"] * 3 + ["#" * 30 + "." * 9 + "#"] + ["#" + "." * 38 + "#"] * 3 + \
+           ["#" + "." * 9 + "#" * 30] + ["#" + "." * 38 + "#"] * 3 + ["#" * 40]
+    s = tmp_path / "zigzag.yaml"
+    s.write_text(json.dumps({"map": {"grid": rows[::-1], "resolution": 0.2}, "units": "metres", "start": [0.5, 0.5], "goal": [0.5, 2.1],
+                             "planner": {"preset": "seed", "waypoints": 1, "max_generations": 20, "min_generations": 5, "init_budget": 400}}))
+    res = cli([str(s)], tmp_path)
+    assert res.returncode == 4
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["status"] == "plan_failed" and doc["plan"]["feasible"] is False and "tried" in doc["plan"]["message"]
+
+
+def test_exit_1_not_reached_and_0_no_sim(tmp_path):
+    res = cli([str(SCENARIOS / "s3.yaml"), "--set", "sim.max_time=2", "--no-rrd"], tmp_path)
+    assert res.returncode == 1
+    assert json.loads((tmp_path / "out.json").read_text())["status"] == "not_reached"
+    res = cli([str(SCENARIOS / "s3.yaml"), "--no-sim", "--no-rrd", "--seed", "4", "--export-mjcf", str(tmp_path / "scene.xml")], tmp_path)
+    assert res.returncode == 0
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["status"] == "planned" and doc["sim"] is None and doc["seed"] == 4
+    import mujoco
+
+    assert mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml")).body("walls").id > 0

@@ -1,0 +1,110 @@
+"""Controllers and odometry against hand computations; commanded speeds in MuJoCo."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from gaplan_mj.config import ControllerConfig
+from gaplan_mj.control import TICK_M, Odometry, PLeaderController, RateLimiter, WheelPID, wheel_targets
+from gaplan_mj.maps import OccupancyGrid
+from gaplan_mj.scene import build_scene
+from gaplan_mj.trajectory import Limits, profile
+
+
+def test_wheel_targets_by_hand():
+    # v = 0.3 m/s, w = 0.5 rad/s, track 0.1818 m, r = 0.05 m: (0.3 -/+ 0.04545) / 0.05
+    left, right = wheel_targets(0.3, 0.5)
+    assert left == pytest.approx(5.0910, abs=1e-4) and right == pytest.approx(6.9090, abs=1e-4)
+
+
+def test_odometry_quantised_straight_and_turn():
+    od = Odometry((0.0, 0.0, 0.0))
+    od.update(0.0, 0.0)
+    phi = 1.0 / 0.05  # one metre of wheel travel
+    od.update(phi, phi)
+    ticks = math.floor(1.0 / TICK_M)
+    assert od.x == pytest.approx(ticks * TICK_M, abs=1e-12) and od.y == 0.0 and od.th == 0.0
+    od2 = Odometry((0.0, 0.0, 0.0))
+    od2.update(0.0, 0.0)
+    quarter = 0.5 * math.pi * 0.1818 / 2 / 0.05  # spin in place by 90 degrees
+    od2.update(-quarter, quarter)
+    assert od2.th == pytest.approx(math.pi / 2, abs=2 * TICK_M / 0.1818)
+    assert math.hypot(od2.x, od2.y) < 1e-3
+
+
+def test_min_time_of_a_straight_line_is_the_trapezoid():
+    L = 3.0
+    prof = profile(np.array([[0.0, 0.0], [L, 0.0]]), Limits(v_max=0.75, accel=0.3, decel=0.75), ds_m=0.001)
+    # accelerate 0.3 m/s^2 to 0.75 (0.9375 m), cruise, brake 0.75 m/s^2 (0.375 m)
+    expect = 0.75 / 0.3 + (L - 0.9375 - 0.375) / 0.75 + 0.75 / 0.75
+    assert prof.min_time_s == pytest.approx(expect, rel=2e-3)
+
+
+def test_profile_respects_the_rotational_limit_on_an_arc():
+    a = np.linspace(0, math.pi, 400)
+    arc = np.column_stack([np.cos(a), np.sin(a)]) * 0.5  # radius 0.5 m: w = v / 0.5
+    prof = profile(arc, Limits())
+    mid = len(prof.v_mps) // 2
+    assert prof.v_mps[mid] * abs(prof.kappa[mid]) <= 0.87 + 1e-6
+    assert prof.v_mps[mid] == pytest.approx(min(0.87 * 0.5, math.sqrt(0.3 * 0.5)), rel=0.02)
+
+
+def test_p_leader_equations_in_aria_units():
+    prof = profile(np.array([[0.0, 0.0], [2.0, 0.0]]), Limits())
+    ctl = PLeaderController(ControllerConfig(type="p_leader"), prof, Limits())
+    # leader at (1, 0): set the ghost's clock to when the profile reaches s = 1 m; the
+    # follower at (0, 0.5) facing +x lags by 1 m, beyond the gap, so the ghost waits there
+    ctl.ghost.tau = float(np.interp(1.0, prof.s_m, prof.t_s))
+    ctl.ghost.s_m = 1.0
+    cmd = ctl.command((0.0, 0.5, 0.0), 0.002)
+    d_mm = math.hypot(1000.0, 500.0)
+    bearing_deg = math.degrees(math.atan2(-500.0, 1000.0))
+    assert cmd.v == pytest.approx(d_mm / 100 * 10.0 / 1000.0)  # lvel = |F| Lc, F = dist / 100 in mm -> m/s
+    assert math.degrees(cmd.w) == pytest.approx(bearing_deg * 0.5)  # rotvel = alpha_f Rc in deg/s
+
+
+def test_rate_limiter_ramps():
+    rl = RateLimiter(Limits())
+    v, _ = rl(10.0, 0.0, 0.1)
+    assert v == pytest.approx(0.03)  # 0.3 m/s^2 for 0.1 s
+    for _ in range(100):
+        v, w = rl(10.0, 10.0, 0.1)
+    assert (v, w) == (pytest.approx(0.75), pytest.approx(0.87))
+
+
+def drive(v_cmd, w_cmd, seconds=4.0):
+    """Open-field run with the inner wheel loop only; returns the true speeds over the last second."""
+    grid = OccupancyGrid(np.zeros((200, 200), np.int8), 0.05)
+    m = build_scene(grid, np.array([5.0, 5.0]), 0.0).model
+    d = mujoco.MjData(m)
+    cfg = ControllerConfig()
+    pl, pr = WheelPID(cfg.wheel_kp, cfg.wheel_ki, 0.0, 0.3), WheelPID(cfg.wheel_kp, cfg.wheel_ki, 0.0, 0.3)
+    rl = RateLimiter(Limits())
+    ql, qr = m.joint("left_wheel").dofadr[0], m.joint("right_wheel").dofadr[0]
+    n = int(seconds / m.opt.timestep)
+    xs = []
+    for k in range(n):
+        v, w = rl(v_cmd, w_cmd, m.opt.timestep)
+        tl, tr = wheel_targets(v, w)
+        d.ctrl[0] = pl(tl, d.qvel[ql], m.opt.timestep)
+        d.ctrl[1] = pr(tr, d.qvel[qr], m.opt.timestep)
+        mujoco.mj_step(m, d)
+        if k >= n - int(1.0 / m.opt.timestep):
+            q = d.qpos[3:7]
+            xs.append((d.qpos[0], d.qpos[1], math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))))
+    xs = np.array(xs)
+    dist = np.linalg.norm(xs[-1, :2] - xs[0, :2])
+    turn = np.unwrap(xs[:, 2])
+    return dist / (len(xs) - 1) / m.opt.timestep, (turn[-1] - turn[0]) / (len(xs) - 1) / m.opt.timestep
+
+
+def test_straight_line_speed_matches_command():
+    v, w = drive(0.5, 0.0)
+    assert v == pytest.approx(0.5, rel=0.02) and abs(w) < 0.01
+
+
+def test_spin_in_place_matches_command():
+    v, w = drive(0.0, 0.6)
+    assert w == pytest.approx(0.6, rel=0.02) and v < 0.01
