@@ -4,12 +4,9 @@ import time
 
 import numpy as np
 import pytest
-from scipy.interpolate import BSpline
-
 from conftest import SCENARIOS, exact_clearance
-from gaplan_mj import bspline
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.planner import PathFitness, plan
+from gaplan_mj.planner import PathFitness, fitness_loop, plan
 from gaplan_mj.problem import build_problem
 
 
@@ -50,24 +47,6 @@ def test_collision_penalty_counts_samples_in_collision():
     assert t["fitness"][0] == pytest.approx(t["length"][0] + fit.alpha_m * t["hits"][0])
 
 
-def loop_fitness(pb, scn, n, genes):
-    """A straightforward per-individual fitness with scipy's BSpline: the reference."""
-    fit = PathFitness(pb, n, scn.planner)
-    out = []
-    for g in genes:
-        ctrl = np.vstack([pb.start_xy_m, g.reshape(-1, 2), pb.goal_xy_m])
-        k = bspline.effective_degree(len(ctrl), 3)
-        spl = BSpline(bspline.clamped_knots(len(ctrl), k), ctrl, k)
-        m = int(bspline.samples_needed(ctrl[None], 3, fit.max_step_m)[0])
-        pts = spl(np.linspace(0, 1, m + 1))
-        L = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
-        coll = (pb.cspace.clearance(pts) < pb.radius_m - 1e-6).astype(float)
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        hits = np.ceil((0.5 * (coll[1:] + coll[:-1]) * seg).sum() / fit.max_step_m - 1e-9)
-        out.append((L, hits))
-    return np.array(out)
-
-
 def test_vectorised_fitness_equals_the_loop():
     scn = load_scenario(SCENARIOS / "s2.yaml")
     pb = build_problem(scn)
@@ -75,7 +54,7 @@ def test_vectorised_fitness_equals_the_loop():
     fit = PathFitness(pb, 5, scn.planner)
     genes = rng.uniform(fit.xl, fit.xu, (24, 10))
     t = fit.terms(genes)
-    ref = loop_fitness(pb, scn, 5, genes)
+    ref = fitness_loop(fit, genes)[:, 1:]
     # lengths of finer samplings differ by the chord error only
     np.testing.assert_allclose(t["length"], ref[:, 0], rtol=2e-4)
     # collision counts: equal up to where the two samplings cross each obstacle edge

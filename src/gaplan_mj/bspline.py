@@ -100,6 +100,18 @@ def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarra
     return np.vstack([_span_block(n_ctrl, degree, j, int(n), j == last) for j, n in enumerate(per_span)])
 
 
+@lru_cache(maxsize=512)
+def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """`span_basis` and its row differences as float32, cached (the GA's hot path):
+    ``diff(B @ C) == diff(B) @ C``, so step vectors come from a GEMM, not a pass."""
+    B = span_basis(n_ctrl, degree, per_span)
+    dB = np.diff(B, axis=0).astype(np.float32)
+    B = B.astype(np.float32)
+    B.setflags(write=False)
+    dB.setflags(write=False)
+    return B, dB
+
+
 def span_counts(speeds: np.ndarray, max_step: float) -> tuple[int, ...]:
     """Intervals per span so that ``speed * span width / intervals <= max_step`` for the
     largest speed bound on each span ``(n_spans,)``; rounded up the `bucket` ladder."""

@@ -96,18 +96,19 @@ class PathFitness:
         ctrl = bspline.control_polygon(self.start, self.goal, np.atleast_2d(genes))
         return bspline.sample_dense_enough(ctrl, self.degree, self.max_step_m / density)
 
-    def terms(self, genes: np.ndarray, density: int = 1) -> dict[str, np.ndarray]:
+    def terms(self, genes: np.ndarray, density: int = 1, details: bool = True) -> dict[str, np.ndarray]:
         """Per individual ``(n_pop,)``: length [m], samples in collision, minimum
-        clearance [m] and the fitness [m].
+        clearance [m] (with ``details``) and the fitness [m].
 
-        Samples are spread over the knot spans in proportion to the population's
-        bound on the parameter speed there (the derivative's control points), so every
-        step is within the bound with one shared basis and one matrix product; the
-        rare wild individual gets a basis of its own. With the dense
-        C-space the control points are first mapped to lattice units — an affine map
-        commutes with a B-spline, its basis rows summing to one — so clearance is a
-        single gather, and no clipping is needed: the curve stays in the convex hull
-        of control points that lie in the map.
+        Samples are spread over the knot spans in proportion to the bound on the
+        parameter speed there (the derivative's control points), so every step is within
+        the bound. Individuals of similar total need share one basis and one matrix
+        product: a handful of groups per generation, no loop over individuals. With the
+        dense C-space the control points are first mapped to lattice units — an affine
+        map commutes with a B-spline, its basis rows summing to one — so clearance is a
+        single gather, and no clipping is needed: the curve stays in the convex hull of
+        control points that lie in the map. The samples are float32: lattice indices
+        below 2**20 keep sub-millimetre precision, and memory traffic halves.
         """
         ctrl = bspline.control_polygon(self.start, self.goal, np.atleast_2d(genes))
         n_pop = ctrl.shape[0]
@@ -118,37 +119,42 @@ class PathFitness:
             unit = 1.0
         limit = self.max_step_m / density / unit
         speeds = bspline.span_speeds(ctrl, self.degree)
-        # Individuals far slower than the population's worst on some span would waste
-        # samples; split off the few outliers (wild mutations) into a group of their own.
-        cap = 2.0 * np.median(speeds, axis=0)
-        wild = (speeds > cap).any(axis=1)
-        groups = [np.flatnonzero(~wild), np.flatnonzero(wild)]
+        n_spans = speeds.shape[1]
+        # Group individuals whose own sample needs are alike (sqrt(2) rungs), so that
+        # nobody is sampled at a much wilder individual's density; a handful of groups.
+        own = np.ceil(speeds / n_spans / limit).sum(axis=1) + 1
+        rung = np.ceil(2.0 * np.log2(np.maximum(own, 1.0))).astype(np.int64)
         length = np.empty(n_pop)
-        hits = np.empty(n_pop, np.int64)
-        min_clr = np.empty(n_pop)
+        coll_len = np.empty(n_pop)
+        min_clr = np.full(n_pop, np.nan)
         penalty = np.zeros(n_pop)
-        for idx in groups:
-            if idx.size == 0:
-                continue
+        r_coll = np.float32(self.radius - EPS_M)
+        extra = details or self.clearance_weight > 0 or self.curvature_weight > 0
+        for r in np.unique(rung):
+            idx = np.flatnonzero(rung == r)
             per_span = bspline.span_counts(speeds[idx].max(axis=0), limit)
-            B = bspline.span_basis(ctrl.shape[1], self.degree, per_span)
-            # one GEMM per group and coordinate: (M, n_ctrl) @ (n_ctrl, k)
-            x = B @ ctrl[idx, :, 0].T
-            y = B @ ctrl[idx, :, 1].T
-            seg = np.sqrt(np.diff(x, axis=0) ** 2 + np.diff(y, axis=0) ** 2)
+            B, dB = bspline.span_basis32(ctrl.shape[1], self.degree, per_span)
+            # GEMMs per group and coordinate: (M, n_ctrl) @ (n_ctrl, k)
+            cx = ctrl[idx, :, 0].T.astype(np.float32)
+            cy = ctrl[idx, :, 1].T.astype(np.float32)
+            x, y = B @ cx, B @ cy
+            seg = np.hypot(dB @ cx, dB @ cy)
             if self._lat is not None:
-                flat = (y + 0.5).astype(np.intp) * row + (x + 0.5).astype(np.intp)
+                flat = (y + np.float32(0.5)).astype(np.int32)
+                flat *= np.int32(row)
+                flat += (x + np.float32(0.5)).astype(np.int32)
                 clr = field[flat]
             else:
-                clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
-            length[idx] = seg.sum(axis=0) * unit
+                clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape).astype(np.float32)
+            length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
             # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
             # in collision over the sample interval, rounded up — >= 1 iff any sample collides,
             # and independent of how this evaluation happened to spread its samples.
-            coll = (clr < self.radius - EPS_M).astype(np.float64)
-            coll_len = (0.5 * (coll[1:] + coll[:-1]) * seg).sum(axis=0) * unit
-            hits[idx] = np.ceil(coll_len / self.max_step_m - 1e-9).astype(np.int64)
-            min_clr[idx] = clr.min(axis=0)
+            coll = (clr < r_coll).view(np.uint8)
+            w = coll[1:] + coll[:-1]  # 0, 1 or 2 ends of each step in collision
+            coll_len[idx] = 0.5 * np.einsum("ij,ij->j", w, seg, dtype=np.float64) * unit if w.any() else 0.0
+            if extra:
+                min_clr[idx] = clr.min(axis=0)
             if self.clearance_weight > 0:
                 short = np.maximum(0.0, self.radius + self.clearance_target - clr[1:])
                 penalty[idx] += self.clearance_weight * (short * seg * unit).sum(axis=0)
@@ -156,12 +162,35 @@ class PathFitness:
                 ang = np.arctan2(np.diff(y, axis=0), np.diff(x, axis=0))
                 turn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=0))))
                 penalty[idx] += self.curvature_weight * turn.sum(axis=0)
+        hits = np.ceil(coll_len / self.max_step_m - 1e-9).astype(np.int64)
         F = length + self.alpha_m * hits + penalty
         return {"fitness": F, "length": length, "hits": hits, "min_clearance": min_clr}
 
     def __call__(self, genes: np.ndarray) -> np.ndarray:
         self.n_evals += len(genes)
-        return self.terms(genes)["fitness"]
+        return self.terms(genes, details=False)["fitness"]
+
+
+def fitness_loop(fit: PathFitness, genes: np.ndarray) -> np.ndarray:
+    """The same Eq. 2, computed the straightforward way: one individual at a time, each
+    sampled uniformly with scipy's `BSpline` at its own speed bound. The reference that
+    tests and ``scripts/bench_fitness.py`` hold the vectorised `PathFitness` against.
+    Returns ``(n_pop, 3)``: fitness [m], length [m], samples in collision."""
+    from scipy.interpolate import BSpline
+
+    out = []
+    for g in np.atleast_2d(genes):
+        ctrl = np.vstack([fit.start, g.reshape(-1, 2), fit.goal])
+        k = bspline.effective_degree(len(ctrl), fit.degree)
+        spl = BSpline(bspline.clamped_knots(len(ctrl), k), ctrl, k)
+        m = int(bspline.samples_needed(ctrl[None], k, fit.max_step_m)[0])
+        pts = spl(np.linspace(0.0, 1.0, m + 1))
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        coll = (fit.cs.clearance(pts) < fit.radius - EPS_M).astype(float)
+        hits = np.ceil((0.5 * (coll[1:] + coll[:-1]) * seg).sum() / fit.max_step_m - 1e-9)
+        L = seg.sum()
+        out.append((L + fit.alpha_m * hits, L, hits))
+    return np.asarray(out)
 
 
 # ---------------------------------------------------------------- initialisation
