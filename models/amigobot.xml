@@ -16,7 +16,9 @@
       </default>
       <default class="wheel">
         <joint type="hinge" axis="0 1 0" damping="0.001" armature="0.002" frictionloss="0.0005"/>
-        <geom type="ellipsoid" size="0.05 0.0125 0.05" friction="1.0 0.005 0.0001" condim="3" group="3"/>
+        <!-- stiff contact (time constant 2 timesteps): the default soft contact sinks the wheel
+             0.26 mm, shrinking its rolling radius by 0.5 % against what odometry assumes -->
+        <geom type="ellipsoid" size="0.05 0.0125 0.05" friction="1.0 0.005 0.0001" condim="3" group="3" solref="0.004 1"/>
       </default>
       <default class="skid">
         <!-- priority 1 makes its zero friction win against the floor's -->
