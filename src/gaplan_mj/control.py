@@ -32,10 +32,15 @@ class Odometry:
         pose: Initial ``(x, y, theta)``.
         wheel_radius_m / track_m: What the odometry *assumes* (faults change the truth).
         tick_m: Wheel travel per encoder tick [m].
+        scale_dist / scale_rot: The encoder-side odometry error (1 = none).
     """
 
-    def __init__(self, pose, wheel_radius_m=WHEEL_RADIUS_M, track_m=TRACK_M, tick_m=TICK_M):
+    def __init__(self, pose, wheel_radius_m=WHEEL_RADIUS_M, track_m=TRACK_M, tick_m=TICK_M, scale_dist=1.0, scale_rot=1.0):
         self.x, self.y, self.th = (float(v) for v in pose)
+        # MobileSim (Stage) odometry error: a scale error on distance and on rotation,
+        # drawn once per run, so the odometry is off by up to e per metre and per radian
+        self.k_d = float(scale_dist)
+        self.k_th = float(scale_rot)
         self.r = wheel_radius_m
         self.b = track_m
         self.tick = tick_m
@@ -57,8 +62,8 @@ class Odometry:
         self._tl, self._tr = tl, tr
         if dl == 0.0 and dr == 0.0:
             return 0.0, 0.0
-        ds = 0.5 * (dl + dr)
-        dth = (dr - dl) / self.b
+        ds = 0.5 * (dl + dr) * self.k_d
+        dth = (dr - dl) / self.b * self.k_th
         mid = self.th + 0.5 * dth
         self.x += ds * math.cos(mid)
         self.y += ds * math.sin(mid)

@@ -153,7 +153,7 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
                 sbar = _progress(int(math.ceil(scn.sim.max_time)), "drive", "sim s", opts.quiet)
                 try:
                     sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, scene=scene, viewer=opts.viewer,
-                                   on_progress=lambda t: sbar.update(1))
+                                   on_progress=lambda t: sbar.update(1), rng=rng)
                 finally:
                     sbar.close()
                 summary["sim"] = sim_section(sim)

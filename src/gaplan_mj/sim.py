@@ -107,9 +107,21 @@ def simulate(
     on_progress=None,
     viewer: bool = False,
     scene: Scene | None = None,
+    rng: np.random.Generator | None = None,
 ) -> SimResult:
     """Run the closed loop until the goal is reached (and the robot nearly still) or
-    ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second."""
+    ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second.
+
+    Faults (``scenario.faults``) act in the simulated world or sensors, never in the
+    controller's belief: the left wheel's true radius and the floor friction are in the
+    scene; the odometry error is the encoders' (a per-run scale error, as MobileSim);
+    the shove is an impulse on the body; sonar noise is on the readings. ``rng`` draws
+    them (the run's generator, after planning).
+
+    If the robot believes it is more than ``controller.replan_distance`` off the path it
+    stops — ramping down, never driving on — and the run ends ``not_reached``.
+    """
+    rng = rng if rng is not None else np.random.default_rng(scn.planner.seed)
     c, s = scn.controller, scn.sim
     lim = limits_from(c)
     prof = profile(path_xy_m, lim)
@@ -135,7 +147,15 @@ def simulate(
     sonar_adr = [int(m.sensor(n).adr[0]) for n in SONAR_NAMES]
     gyro_adr = int(m.sensor("imu_gyro").adr[0]) + 2
 
-    odom = Odometry((start[0], start[1], yaw0), WHEEL_RADIUS_M, TRACK_M, TICK_M)
+    e = f.odometry_error
+    k_d, k_th = (1.0 + rng.uniform(-e, e), 1.0 + rng.uniform(-e, e)) if e > 0 else (1.0, 1.0)
+    odom = Odometry((start[0], start[1], yaw0), WHEEL_RADIUS_M, TRACK_M, TICK_M, scale_dist=k_d, scale_rot=k_th)
+    base_id = m.body("base").id
+    push_step = int(round(f.push.time_s / dt)) if f.push is not None else -1
+    push_force = (f.push.impulse_Ns[0] / dt, f.push.impulse_Ns[1] / dt) if f.push is not None else (0.0, 0.0)
+    sonar_sigma = f.sonar_noise_m
+    replan = c.replan_distance
+    stopping = False
     ctrl = PIDController(c, prof, lim) if c.type == "pid" else PLeaderController(c, prof, lim)
     truth = PathTracker(prof)
     limiter = RateLimiter(lim)
@@ -180,7 +200,13 @@ def simulate(
             tth = _yaw(qpos[3:7])
             pose = (tx, ty, tth) if use_truth else odom.pose
             cmd = ctrl.command(pose, dt)
-            v, w = limiter(cmd.v, cmd.w, dt)
+            if not stopping and abs(cmd.crosstrack) > replan:
+                stopping = True
+                events.append(f"left the path by {abs(cmd.crosstrack):.3f} m (> replan_distance {replan:g} m) at t = {t:.2f} s: stopping")
+            if stopping:
+                v, w = limiter(0.0, 0.0, dt)
+            else:
+                v, w = limiter(cmd.v, cmd.w, dt)
             tl, tr = wheel_targets(v, w)
             ctrl_arr[0] = wpid_l(tl, wl, dt)
             ctrl_arr[1] = wpid_r(tr, wr, dt)
@@ -193,7 +219,12 @@ def simulate(
             tick = step % every == 0
             if tick:
                 m.opt.disableflags &= ~sensor_off
+            if step == push_step:
+                d.xfrc_applied[base_id, 0:2] = push_force
+                events.append(f"shoved with {f.push.impulse_Ns[0]:g}, {f.push.impulse_Ns[1]:g} N s at t = {t:.2f} s")
             mujoco.mj_step(m, d)
+            if step == push_step:
+                d.xfrc_applied[base_id, 0:2] = 0.0
             if tick:
                 m.opt.disableflags |= sensor_off
                 L["true"][k_log] = (tx, ty, tth)
@@ -204,6 +235,10 @@ def simulate(
                 L["wmeas"][k_log] = (wl, wr)
                 L["wang"][k_log] = (phl, phr)
                 L["sonar"][k_log] = [sd[a] for a in sonar_adr]
+                if sonar_sigma > 0:
+                    row = L["sonar"][k_log]
+                    hit = row >= 0
+                    row[hit] = np.clip(row[hit] + rng.normal(0.0, sonar_sigma, int(hit.sum())), 0.0, 5.0)
                 S["t"][k_log], S["ct"][k_log], S["he"][k_log] = t, ct_true, cmd.heading_err
                 S["v"][k_log], S["w"][k_log], S["gyro"][k_log] = v, w, sd[gyro_adr]
                 k_log += 1
@@ -220,7 +255,9 @@ def simulate(
                 next_progress += 1.0
                 if on_progress is not None:
                     on_progress(t)
-            if ctrl.ghost.done:
+            if stopping and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
+                break
+            if ctrl.ghost.done and not stopping:
                 bx, by, _ = pose
                 if math.hypot(bx - gx, by - gy) <= tol and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
                     reached_at = t + dt
