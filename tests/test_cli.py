@@ -150,3 +150,24 @@ def test_exit_1_not_reached_and_0_no_sim(tmp_path):
     import mujoco
 
     assert mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml")).body("walls").id > 0
+
+
+def test_exit_130_ctrl_c_leaves_a_valid_recording(tmp_path):
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(SCENARIOS / "s2.yaml"), "--quiet",
+                             "--set", "controller.type=p_leader", "--set", "sim.max_time=900",
+                             "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not (tmp_path / "out.rrd").exists() and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(3.0)  # well into the slow p_leader drive
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["status"] == "interrupted" and doc["plan"]["feasible"]
+    res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(tmp_path / "out.rrd")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr

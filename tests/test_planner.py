@@ -129,3 +129,10 @@ def test_sparse_representation_plans_the_same_map():
     assert pb.cspace.representation == "sparse"
     r = plan(pb, scn.planner, np.random.default_rng(1), keep_population=False)
     assert r.feasible and r.length_m < 7.4
+
+
+def test_time_budget_stops_the_run():
+    scn = load_scenario(SCENARIOS / "s2.yaml", ["planner.time_budget_s=0.05", "planner.min_generations=150", "planner.max_generations=150"])
+    pb = build_problem(scn)
+    r = plan(pb, scn.planner, np.random.default_rng(0), keep_population=False)
+    assert r.stop_reason == "time_budget" and r.generations < 150 and r.feasible
