@@ -78,7 +78,7 @@ def test_reachability_through_a_door(door_cells, connected):
 def test_sparse_chosen_for_large_maps_and_memory_budget():
     from gaplan_mj.exceptions import ConfigError
 
-    big = OccupancyGrid(np.zeros((2500, 2500), np.int8), 0.05)
+    big = OccupancyGrid(np.zeros((4100, 4100), np.int8), 0.05)
     cs = CSpace(big, 0.21)
     assert cs.representation == "sparse"
     with pytest.raises(ConfigError, match="over map.max_memory_mb"):

@@ -6,11 +6,12 @@ no blocked cell square and stays inside the map (the map's outside counts as blo
 Two representations answer the continuous queries, as the report weighs in §4.3:
 
 * ``dense``: the exact distance to the blocked region sampled on a lattice at a quarter
-  of a cell (``SUBCELL``) and read at the nearest node. At lattice nodes the value is
+  of a cell, or finer on coarse maps (a quarter of the robot radius), and read at the
+  nearest node. At lattice nodes the value is
   exact — the nearest point of a union of axis-aligned unit squares to a lattice node
   is itself a lattice node on a square's boundary, so an EDT over those nodes is exact —
-  and a query is off by at most half a lattice diagonal, ``0.177`` of a cell (none
-  at cell centres).
+  and a query is off by at most half a lattice diagonal: ``0.177`` of a cell, and at
+  most 0.09 of the radius (none at cell centres).
 * ``sparse``: a ``cKDTree`` over the centres of obstacle-boundary cells and a 1-byte
   grid of blocked cells; the distance to the nearest boundary square is exact for the
   squares looked at and off by at most ``(sqrt(2)-1)/2 = 0.207`` of a cell otherwise.
@@ -32,11 +33,19 @@ from scipy.spatial import cKDTree
 from .exceptions import ConfigError
 from .maps import OccupancyGrid
 
-#: Lattice nodes per cell edge in the dense representation: error <= sqrt(2)/2/4 = 0.177
-#: cell, and (being even) every cell centre is a node, read exactly.
+#: Lattice nodes per cell edge in the dense representation, at least: error <= sqrt(2)/2/4
+#: = 0.177 cell, and (being even) every cell centre is a node, read exactly.
 SUBCELL = 4
-#: Above this many lattice nodes ``auto`` chooses ``sparse`` (80 MB of float32).
-DENSE_MAX_NODES = 20_000_000
+
+
+def subcell_for(resolution_m: float, radius_m: float) -> int:
+    """Nodes per cell edge: at least `SUBCELL`, and at least one node per quarter robot
+    radius on coarse maps (10 per cell at 0.5 m), always even."""
+    need = int(math.ceil(resolution_m / (0.25 * radius_m) - 1e-9))
+    s = max(SUBCELL, need)
+    return s + (s % 2)
+#: Above this many lattice nodes ``auto`` chooses ``sparse`` (256 MB of float32, ~2000^2 cells).
+DENSE_MAX_NODES = 64_000_000
 #: Touching is allowed: overlap means closer than the radius by more than this [m]
 #: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
 EPS_M = 1e-6
@@ -114,7 +123,8 @@ class CSpace:
         self.radius_m = float(radius_m)
         self.resolution_m = grid.resolution_m
         h, w = grid.height, grid.width
-        n_nodes = (SUBCELL * (h + 2) + 1) * (SUBCELL * (w + 2) + 1)
+        self.subcell = subcell_for(grid.resolution_m, radius_m)
+        n_nodes = (self.subcell * (h + 2) + 1) * (self.subcell * (w + 2) + 1)
         if representation == "auto":
             representation = "dense" if n_nodes <= DENSE_MAX_NODES else "sparse"
         self.representation = representation
@@ -141,7 +151,7 @@ class CSpace:
         cells = (h + 2) * (w + 2)
         common = cells * (1 + 1 + 4)  # blocked pad, free cells, labels
         if self.representation == "dense":
-            return common + n_nodes * (4 + 1) + SUBCELL**2 * cells
+            return common + n_nodes * (4 + 1) + self.subcell**2 * cells
         return common + int(0.2 * cells) * 40
 
     def _build_free_cells(self) -> None:
@@ -155,7 +165,7 @@ class CSpace:
         self.labels = self.labels.astype(np.int32)
 
     def _build_dense(self) -> None:
-        s = SUBCELL
+        s = self.subcell
         fine = np.repeat(np.repeat(self._blocked_pad, s, axis=0), s, axis=1)
         bp = np.pad(fine, 1, constant_values=False)
         # A node is on a blocked square iff one of the four sub-squares around it is blocked.
@@ -215,7 +225,7 @@ class CSpace:
 
     def _clearance_sparse(self, p: np.ndarray) -> np.ndarray:
         h = self.resolution_m
-        _, idx = self._tree.query(p, k=self._k)
+        _, idx = self._tree.query(p, k=self._k, workers=-1)
         idx = idx.reshape(len(p), -1)
         c = self._centres[idx]  # (N, k, 2)
         e = np.maximum(np.abs(p[:, None, :] - c) - 0.5 * h, 0.0)

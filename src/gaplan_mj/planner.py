@@ -383,12 +383,14 @@ def ga_config(cfg: PlannerConfig, h_m: float, time_budget_s: float | None) -> GA
 
 
 def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.ndarray):
-    """The fittest individual whose spline is also free at 4x the sampling density."""
+    """The fittest individual whose spline is free at 4x the sampling density — checked
+    both on the fitness's own sampling and on exactly the samples handed on."""
     cand = np.vstack([x_best[None], X[np.argsort(F)]])
     dense = fit.terms(cand, density=4)
-    ok = np.flatnonzero(dense["hits"] == 0)
-    if ok.size:
-        return cand[ok[0]], True
+    for i in np.flatnonzero(dense["hits"] == 0):
+        pts = fit.samples(cand[i][None], density=4)[0]
+        if (fit.cs.clearance(pts) >= fit.radius - EPS_M).all():
+            return cand[i], True
     return cand[0], False
 
 
@@ -457,7 +459,9 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
                 n = max(n, waypoints_for(routes.corners, cfg))
     fit, x, ok, res = best
     t = fit.terms(x[None], density=4)
-    pts = fit.samples(x[None])[0]
+    # hand on the samples at the validated 4x density: the chords the controller follows
+    # then stray from the curve by (step/4)^2 kappa / 8, a fraction of a millimetre
+    pts = fit.samples(x[None], density=4)[0]
     status = "planned" if ok else "plan_failed"
     msg = "feasible path found" if ok else "no collision-free individual found; tried " + "; then ".join(tried)
     stop = res.stop_reason if ok else (res.stop_reason if res.stop_reason != "converged" else "converged_infeasible")

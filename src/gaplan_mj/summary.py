@@ -42,7 +42,7 @@ def plan_section(plan, cspace_stats) -> dict[str, Any]:
         "degree": int(plan.degree),
         "alpha_cells": _num(plan.alpha_cells, 3),
         "waypoints_world": _pts(plan.waypoints_xy_m),
-        "path_world": _pts(plan.path_xy_m),
+        "path_world": _pts(plan.path_xy_m, 6),
         "history": {k: [_num(v, 4) for v in np.asarray(h.get(k, []), float)] for k in ("best", "mean", "worst", "evaluations", "diversity")},
         "cspace": {
             "representation": cspace_stats.representation, "memory_bytes": int(cspace_stats.nbytes),
