@@ -171,3 +171,25 @@ def test_exit_130_ctrl_c_leaves_a_valid_recording(tmp_path):
     assert doc["status"] == "interrupted" and doc["plan"]["feasible"]
     res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(tmp_path / "out.rrd")], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_same_seed_same_run_different_seed_different_plan(tmp_path):
+    def once(tag, seed):
+        d = tmp_path / tag
+        d.mkdir()
+        code = main([str(SCENARIOS / "s3.yaml"), "--quiet", "--no-pictures", "--seed", str(seed),
+                     "--out", str(d / "r.rrd"), "--summary", str(d / "r.json")])
+        assert code == 0
+        return json.loads((d / "r.json").read_text()), d / "r.rrd"
+
+    def strip(doc):
+        wall = {"wall_time_s", "time_s", "build_time_s", "realtime_factor", "rrd"}
+        return {k: (strip(v) if isinstance(v, dict) else v) for k, v in doc.items() if k not in wall}
+
+    a, ra = once("a", 3)
+    b, rb = once("b", 3)
+    c, _ = once("c", 4)
+    assert strip(a) == strip(b)
+    assert a["plan"]["waypoints_world"] != c["plan"]["waypoints_world"]
+    res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "compare", str(ra), str(rb)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout[-500:] + res.stderr[-500:]

@@ -79,7 +79,11 @@ class Recorder:
 
     def __init__(self, path: Path | None, *, spawn: bool, grid: OccupancyGrid, name: str, seed: int):
         rid = uuid.uuid5(uuid.NAMESPACE_URL, f"gaplan_mj/{name}/{seed}")
-        self.rec = rr.RecordingStream(APP_ID, recording_id=rid, send_properties=False)
+        # Batch only on the explicit flush at close: chunk order then follows the code,
+        # not the batcher thread's timing, and two runs of one seed give recordings
+        # `rerun rrd compare` finds equal. A live viewer wants data as it comes.
+        batcher = rr.ChunkBatcherConfig.DEFAULT() if spawn else rr.ChunkBatcherConfig.NEVER()
+        self.rec = rr.RecordingStream(APP_ID, recording_id=rid, send_properties=False, batcher_config=batcher)
         self.grid = grid
         self.path = path
         sinks = []

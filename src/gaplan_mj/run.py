@@ -172,7 +172,7 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         if rec is not None:
             import json
 
-            rec.log_summary(json.dumps({k: v for k, v in summary.items() if k != "plan"} | {"plan": _brief(summary.get("plan"))}, indent=1))
+            rec.log_summary(json.dumps(_reproducible(summary), indent=1))
             rec.close()
             files.append(opts.rrd) if opts.rrd is not None else None
         if opts.pictures and pr is not None and len(pr.path_xy_m):
@@ -182,10 +182,17 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
     return RunOutcome(status, EXIT[status], summary, pr, sim, problem, files)
 
 
-def _brief(plan_doc):
-    if not plan_doc:
-        return plan_doc
-    return {k: v for k, v in plan_doc.items() if k not in ("path_world", "history")}
+WALL_CLOCK = {"wall_time_s", "time_s", "build_time_s", "realtime_factor"}
+
+
+def _reproducible(summary: dict) -> dict:
+    """The summary as stored in the recording: without wall-clock fields and output
+    paths (so two runs of one seed give equal recordings), and without the long arrays
+    the recording holds anyway."""
+    def strip(d):
+        return {k: (strip(v) if isinstance(v, dict) else v) for k, v in d.items()
+                if k not in WALL_CLOCK and k not in ("rrd", "path_world", "history")}
+    return strip(summary)
 
 
 def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: PlanResult, sim) -> list[Path]:
