@@ -90,9 +90,17 @@ class Recorder:
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             sinks.append(rr.FileSink(str(path)))
+        self.spawn = spawn
         if spawn:
-            rr.spawn(connect=False)
-            sinks.append(rr.GrpcSink())
+            try:
+                self.rec.spawn(connect=False)
+                sinks.append(rr.GrpcSink())
+            except Exception as exc:  # a missing viewer binary or display: the file still gets written
+                import sys
+
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                print(f"gaplan-run: warning: could not start the rerun viewer ({first}); writing the file only", file=sys.stderr)
+                self.spawn = False
         if sinks:
             self.rec.set_sinks(*sinks)
         self.rec.send_blueprint(blueprint())
@@ -250,5 +258,15 @@ class Recorder:
         self.rec.log("summary", rr.TextDocument(summary_json, media_type="text/plain"), static=True)
 
     def close(self) -> None:
-        self.rec.flush()
+        """Flush and close. A live viewer that never came up (no display) is reported in
+        one line; the file sink is written all the same."""
+        try:
+            self.rec.flush(timeout_sec=10.0 if self.spawn else 1e38)
+        except RuntimeError as exc:
+            if not self.spawn:
+                raise
+            import sys
+
+            print(f"gaplan-run: warning: the live rerun viewer could not be reached ({str(exc).splitlines()[0]}); "
+                  f"the recording file is complete", file=sys.stderr)
         self.rec.disconnect()
