@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 from gaplan_mj import bspline  # noqa: E402
 from gaplan_mj.config import load_scenario, parse_scenario  # noqa: E402
-from gaplan_mj.cspace import CSpace  # noqa: E402
+from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M, CSpace  # noqa: E402
 from gaplan_mj.geodesic import geodesic_length  # noqa: E402
 from gaplan_mj.maps import OccupancyGrid  # noqa: E402
 from gaplan_mj.planner import plan  # noqa: E402
@@ -51,16 +51,18 @@ SC = ROOT / "scenarios"
 # ----------------------------------------------------------------------------- metrics
 
 
-def path_metrics(pb, xy: np.ndarray, ref: float) -> dict:
+def path_metrics(pb, xy: np.ndarray, ref: float, judge=None) -> dict:
     """Length ratio, min clearance [m] and max curvature [1/m] (heading derivative over
     a 1 cm resampling, smoothed over 5 cm: a polyline's corner reads as angle / 5 cm).
-    Collision-free means the polyline handed on keeps the disc clear to within 1 mm."""
+    Collision-free means the polyline handed on keeps the disc clear, judged by an exact
+    C-space (``judge``, the KD tree over boundary squares) to the planner's stated 1 cm."""
     xy = np.asarray(xy, float)
     dense = profile(xy).xy_m
-    clr = float(pb.cspace.clearance(dense).min())
+    judge = judge or pb.cspace
+    clr = float(judge.clearance(dense).min())
     L = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
     return {"length_m": L, "length_ratio": L / ref, "min_clearance_m": clr, "max_curvature": float(np.abs(profile(xy).kappa).max()),
-            "collision_free": clr >= pb.radius_m - 1e-3}  # 1 mm: chords between samples
+            "collision_free": clr >= pb.radius_m - THRESHOLD_TOLERANCE_M}
 
 
 # ----------------------------------------------------------------------------- planners
@@ -172,21 +174,24 @@ def problems(quick: bool):
     out = []
     for name in ("s1", "s2", "s3"):
         scn = load_scenario(SC / f"{name}.yaml")
-        out.append((name, name, scn))
+        out.append((name, name, scn, None))
     pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())
     for mname, m in pairs["maps"].items():
         for k, p in enumerate(m["pairs"][: 1 if quick else None]):
             scn = parse_scenario({"map": m["map"], "units": "metres", "start": p["start"], "goal": p["goal"]}, source=mname, base_dir=SC)
-            out.append((mname, f"{mname}#{k}", scn))
+            # the fixed pairs carry their reference, made once on a fine lattice (a 256 m map's
+            # 0.08 m door bands need more nodes than a per-run reference can afford)
+            out.append((mname, f"{mname}#{k}", scn, p["geodesic_m"]))
     return out
 
 
 def bench_planners(quick: bool) -> list[dict]:
     seeds = 3 if quick else 10
     rows: dict[tuple[str, str], list] = {}
-    for mapname, label, scn in problems(quick):
+    for mapname, label, scn, ref in problems(quick):
         pb = build_problem(scn)
-        ref = geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m)
+        judge = CSpace(pb.grid, pb.radius_m, "sparse")
+        ref = ref if ref is not None else geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m)
         runs = {}
         t_default = []
         for seed in range(seeds):
@@ -210,7 +215,7 @@ def bench_planners(quick: bool) -> list[dict]:
                 runs.setdefault(f"ompl-{planner}", []).append((xy, dt))
         for planner, rs in runs.items():
             for xy, dt in rs:
-                m = path_metrics(pb, xy, ref) if xy is not None else None
+                m = path_metrics(pb, xy, ref, judge) if xy is not None else None
                 ok = m is not None and m["collision_free"]
                 rows.setdefault((planner, mapname), []).append({"problem": label, "success": ok, "time_s": dt, **(m or {})})
         print(label, {p: f"{np.median([r['time_s'] for r in rows[(p, mapname)]]):.3f}s" for p in runs}, flush=True)
@@ -329,7 +334,7 @@ def write_markdown(res: dict, path: Path, plot_dir: Path) -> None:
     lines = ["# Benchmarks", "", f"Made by `python scripts/bench.py{' --quick' if res['quick'] else ''}` on {res['machine']}; "
              "raw figures in `docs/results/bench.json`. Medians over runs; OMPL planners get gaplan `default`'s median wall time "
              "on each problem. Length ratio = path length / fast-marching geodesic on the same C-space. A path counts as a "
-             "success only if collision-free for the robot disc.", ""]
+             "success only if collision-free for the robot disc, judged by an exact C-space to within 1 cm.", ""]
 
     def cell(r, k, fmt):
         return "—" if r is None or r.get(k) is None else fmt.format(r[k])
@@ -405,39 +410,49 @@ def main():
     ap.add_argument("--quick", action="store_true", help="a subset that finishes in under two minutes")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "bench.json")
     ap.add_argument("--markdown", type=Path, default=ROOT / "docs" / "benchmarks.md")
+    ap.add_argument("--sections", default="planners,fitness,cspace,tracking,scaling",
+                    help="comma-separated subset to measure (the rest comes from --reuse)")
+    ap.add_argument("--reuse", type=Path, help="an earlier JSON whose other sections are kept")
     args = ap.parse_args()
+    want = set(args.sections.split(","))
     import platform
 
     import bench_cspace
     import bench_fitness
     import bench_sim
 
-    res = {"quick": args.quick, "machine": f"{platform.machine()}, {platform.python_version()}, 2 cores"}
-    res["planners"] = bench_planners(args.quick)
-    pb, scn, X_init, X_ga = bench_fitness.capture("s3")
-    from gaplan_mj.planner import PathFitness
+    res = json.loads(args.reuse.read_text()) if args.reuse else {}
+    res.update({"quick": args.quick, "machine": f"{platform.machine()}, {platform.python_version()}, 2 cores"})
+    if "planners" in want:
+        res["planners"] = bench_planners(args.quick)
+    if "fitness" in want:
+        pb, scn, X_init, X_ga = bench_fitness.capture("s3")
+        from gaplan_mj.planner import PathFitness
 
-    fit = PathFitness(pb, X_ga.shape[1] // 2, scn.planner)
-    reps = 1 if args.quick else 3
-    res["fitness"] = {"ga": bench_fitness.compare(fit, X_ga, 40, reps), "init": bench_fitness.compare(fit, X_init[: len(X_ga)], 40, reps)}
-    res["fitness_speedup_vs_loop"] = res["fitness"]["ga"]["speedup"]
-    sys.argv = ["bench_cspace"] + (["--quick"] if args.quick else [])
-    import contextlib
-    import io
+        fit = PathFitness(pb, X_ga.shape[1] // 2, scn.planner)
+        reps = 1 if args.quick else 3
+        res["fitness"] = {"ga": bench_fitness.compare(fit, X_ga, 40, reps), "init": bench_fitness.compare(fit, X_init[: len(X_ga)], 40, reps)}
+        res["fitness_speedup_vs_loop"] = res["fitness"]["ga"]["speedup"]
+    if "cspace" in want:
+        sys.argv = ["bench_cspace"] + (["--quick"] if args.quick else [])
+        import contextlib
+        import io
 
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        bench_cspace.main()
-    res["cspace"] = json.loads(buf.getvalue())
-    tracking = {"pid": {}, "p_leader": {}, "bare_steps_per_s": {}}
-    for name in ("s1", "s2", "s3"):
-        tracking["pid"][name], pbn = bench_sim.drive(name)
-        if not args.quick:
-            tracking["p_leader"][name], _ = bench_sim.drive(name, ["controller.type=p_leader", "sim.max_time=900"])
-        tracking["bare_steps_per_s"][name] = bench_sim.bare_rate(pbn, 1.0 if args.quick else 5.0)
-    res["tracking"] = tracking
-    res["sim_realtime_factor"] = {k: v["realtime_factor"] for k, v in tracking["pid"].items()}
-    res["scaling"] = bench_scaling(args.quick)
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            bench_cspace.main()
+        res["cspace"] = json.loads(buf.getvalue())
+    if "tracking" in want:
+        tracking = {"pid": {}, "p_leader": {}, "bare_steps_per_s": {}}
+        for name in ("s1", "s2", "s3"):
+            tracking["pid"][name], pbn = bench_sim.drive(name)
+            if not args.quick:
+                tracking["p_leader"][name], _ = bench_sim.drive(name, ["controller.type=p_leader", "sim.max_time=900"])
+            tracking["bare_steps_per_s"][name] = bench_sim.bare_rate(pbn, 1.0 if args.quick else 5.0)
+        res["tracking"] = tracking
+        res["sim_realtime_factor"] = {k: v["realtime_factor"] for k, v in tracking["pid"].items()}
+    if "scaling" in want:
+        res["scaling"] = bench_scaling(args.quick)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=1, default=float))
     write_markdown(res, args.markdown, args.markdown.parent / "img")

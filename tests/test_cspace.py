@@ -83,3 +83,21 @@ def test_sparse_chosen_for_large_maps_and_memory_budget():
     assert cs.representation == "sparse"
     with pytest.raises(ConfigError, match="over map.max_memory_mb"):
         CSpace(big, 0.21, "dense", max_memory_mb=64)
+
+
+@pytest.mark.parametrize("h_m", [0.5, 0.05])
+def test_sparse_band_answers_like_the_exact_query(h_m):
+    g = random_grid(h_m, seed=7, shape=(60, 80), p=0.05)
+    cs = CSpace(g, 0.21, "sparse")
+    rng = np.random.default_rng(2)
+    w, h = g.size_m
+    pts = np.column_stack([rng.uniform(0.9, 1.1 + w, 50_000), rng.uniform(-2.1, -1.9 + h, 50_000)])
+    exact = cs.clearance(pts) < 0.21 - 1e-6
+    np.testing.assert_array_equal(cs.collides(pts), exact)
+
+
+def test_sparse_band_spares_most_queries_in_open_space():
+    occ = np.zeros((200, 200), np.int8)
+    occ[:, 100] = 100  # one wall: everything farther than R + half a cell diagonal is surely free
+    cs = CSpace(OccupancyGrid(occ, 0.05), 0.21, "sparse")
+    assert (cs._band == 0).mean() > 0.8

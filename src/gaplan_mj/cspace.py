@@ -11,10 +11,15 @@ Two representations answer the continuous queries, as the report weighs in §4.3
   exact — the nearest point of a union of axis-aligned unit squares to a lattice node
   is itself a lattice node on a square's boundary, so an EDT over those nodes is exact —
   and a query is off by at most half a lattice diagonal: ``0.177`` of a cell, and at
-  most 0.09 of the radius (none at cell centres).
+  most 0.09 of the radius (none at cell centres). Threshold tests (`is_free`,
+  `clear_of`, the planner's collision count) re-query exactly wherever a reading lies
+  within that error of the threshold where the error exceeds 1 cm (coarse maps), so
+  they are within 1 cm of exact everywhere.
 * ``sparse``: a ``cKDTree`` over the centres of obstacle-boundary cells and a 1-byte
-  grid of blocked cells; the distance to the nearest boundary square is exact for the
-  squares looked at and off by at most ``(sqrt(2)-1)/2 = 0.207`` of a cell otherwise.
+  grid that marks each cell surely free, blocked, or in the band near obstacles; the
+  distance to the nearest boundary square is exact for the squares looked at and off by
+  at most ``(sqrt(2)-1)/2 = 0.207`` of a cell otherwise. Collision tests query the
+  tree only in the band.
 
 Independently, `CSpace.free_cells` holds, exactly, which *cell centres* are free (a
 disc dilation of the blocked cells) and `CSpace.labels` its 4-connected components:
@@ -50,6 +55,11 @@ DENSE_MAX_NODES = 64_000_000
 #: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
 EPS_M = 1e-6
 ARIA_ROBOT_RADIUS_M = 0.18
+#: Threshold tests (free or not) are within this of exact: dense readings are re-queried
+#: exactly near a threshold only on maps whose lattice error exceeds it (coarse cells);
+#: on finer maps re-querying the many samples of a path that hugs obstacles would double
+#: the planner's time for a sub-centimetre gain.
+THRESHOLD_TOLERANCE_M = 0.01
 
 
 def disc_offsets_halfwidths(radius_cells: float) -> dict[int, int]:
@@ -139,10 +149,9 @@ class CSpace:
         self._blocked_pad = np.pad(blocked, 1, constant_values=True)
         self._origin_pad = np.asarray(grid.origin_xy_m, float) - grid.resolution_m
         self._build_free_cells()
+        self._build_sparse()  # the boundary tree: the whole sparse C-space, and dense's exact fallback
         if representation == "dense":
             self._build_dense()
-        else:
-            self._build_sparse()
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ builders
@@ -173,6 +182,8 @@ class CSpace:
         self._node_m = self.resolution_m / s
         self._field = (ndimage.distance_transform_edt(~marked) * self._node_m).astype(np.float32)
         self._inv_node = 1.0 / self._node_m
+        # a nearest-node reading is within half a lattice diagonal of the truth (+ float32)
+        self.dense_error_m = 0.5 * math.sqrt(2.0) * self._node_m + 1e-6
 
     def _build_sparse(self) -> None:
         b = self._blocked_pad
@@ -193,17 +204,27 @@ class CSpace:
         self._tree = cKDTree(centres)
         self._centres = centres
         self._k = int(min(4, len(centres)))
+        # 0: every point of the cell is free (a disc of R + half the cell diagonal around
+        # its centre is clear); 1: the cell is blocked; 2: the band in between, where only
+        # an exact query can tell. Most spline samples fall in 0, so collision tests skip
+        # the tree.
+        r_cells = self.radius_m / h + 0.5 * math.sqrt(2.0)
+        pad = int(math.ceil(r_cells)) + 1
+        near = dilate_disc(np.pad(b, pad, constant_values=True), r_cells)[pad:-pad, pad:-pad]
+        band = np.full(b.shape, 2, np.uint8)
+        band[~near] = 0
+        band[b] = 1
+        self._band = band
 
     # ------------------------------------------------------------------ queries
 
     @property
     def nbytes(self) -> int:
         n = self._blocked_pad.nbytes + self.free_cells.nbytes + self.labels.nbytes
+        # cKDTree keeps its own copy of the data plus an index array and nodes.
+        n += self._centres.nbytes * 2 + self._centres.shape[0] * 8 + self._tree.size * 64 + self._band.nbytes
         if self.representation == "dense":
             n += self._field.nbytes
-        else:
-            # cKDTree keeps its own copy of the data plus an index array and nodes.
-            n += self._centres.nbytes * 2 + self._centres.shape[0] * 8 + self._tree.size * 64
         return int(n)
 
     def stats(self) -> CSpaceStats:
@@ -248,7 +269,58 @@ class CSpace:
 
     def is_free(self, xy_m: np.ndarray) -> np.ndarray:
         """``(N,)`` bool: the disc at each point ``(N, 2)`` [m] overlaps nothing blocked."""
-        return self.clearance(xy_m) >= self.radius_m - EPS_M
+        return ~self.collides(xy_m)
+
+    def collides(self, xy_m: np.ndarray) -> np.ndarray:
+        """``(N,)`` bool: the disc at each point overlaps something blocked (or the outside).
+        With ``sparse``, only points in the band near obstacles query the tree."""
+        return ~self.clear_of(xy_m, self.radius_m)
+
+    def refine(self, xy_m: np.ndarray, clearance_m: np.ndarray, threshold_m: float) -> np.ndarray:
+        """Dense readings ``(N,)`` made exact where they lie within the field's error of
+        ``threshold_m`` — the only readings a threshold test can get wrong — on maps whose
+        lattice error exceeds `THRESHOLD_TOLERANCE_M`."""
+        if self.dense_error_m <= THRESHOLD_TOLERANCE_M:
+            return clearance_m
+        amb = np.flatnonzero(np.abs(clearance_m - threshold_m) < self.dense_error_m)
+        if amb.size:
+            clearance_m = np.array(clearance_m, copy=True)
+            clearance_m[amb] = self._clearance_sparse(np.asarray(xy_m, float).reshape(-1, 2)[amb])
+        return clearance_m
+
+    def _band_for(self, radius_m: float) -> np.ndarray:
+        if abs(radius_m - self.radius_m) < 1e-12:
+            return self._band
+        key = round(radius_m, 9)
+        cache = self.__dict__.setdefault("_bands", {})
+        if key not in cache:
+            b = self._blocked_pad
+            r_cells = radius_m / self.resolution_m + 0.5 * math.sqrt(2.0)
+            pad = int(math.ceil(r_cells)) + 1
+            near = dilate_disc(np.pad(b, pad, constant_values=True), r_cells)[pad:-pad, pad:-pad]
+            band = np.full(b.shape, 2, np.uint8)
+            band[~near] = 0
+            band[b] = 1
+            cache[key] = band
+        return cache[key]
+
+    def clear_of(self, xy_m: np.ndarray, radius_m: float) -> np.ndarray:
+        """``(N,)`` bool: clearance of each point is at least ``radius_m`` [m]. With
+        ``sparse``, a band grid per radius (cached) answers away from obstacles."""
+        p = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
+        if self.representation == "dense":
+            return self.refine(p, self.clearance(p), radius_m) >= radius_m - EPS_M
+        band = self._band_for(radius_m)
+        cell = np.floor((p - self._origin_pad) / self.resolution_m).astype(np.intp)
+        bh, bw = band.shape
+        inside = (cell[:, 0] >= 0) & (cell[:, 0] < bw) & (cell[:, 1] >= 0) & (cell[:, 1] < bh)
+        state = np.ones(len(p), np.uint8)
+        state[inside] = band[cell[inside, 1], cell[inside, 0]]
+        out = state == 0
+        q = np.flatnonzero(state == 2)
+        if q.size:
+            out[q] = self._clearance_sparse(p[q]) >= radius_m - EPS_M
+        return out
 
     # ------------------------------------------------------------------ reachability
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from . import bspline, routing
 from .config import PlannerConfig
-from .cspace import EPS_M
+from .cspace import EPS_M, THRESHOLD_TOLERANCE_M
 from .ga import GAConfig, run_ga
 from .problem import PlanningProblem
 
@@ -90,6 +90,7 @@ class PathFitness:
         self.xu = np.tile(hi, self.n)
         self.n_evals = 0
         self._lat = self.cs.lattice()
+        self.refine = self._lat is not None and self.cs.dense_error_m > THRESHOLD_TOLERANCE_M
 
     def samples(self, genes: np.ndarray, density: int = 1) -> np.ndarray:
         """Spline samples ``(n_pop, M, 2)`` [m], consecutive samples <= max_step / density apart."""
@@ -144,8 +145,18 @@ class PathFitness:
                 flat *= np.int32(row)
                 flat += (x + np.float32(0.5)).astype(np.int32)
                 clr = field[flat]
-            else:
+                # readings within the field's error of the radius are made exact
+                amb = np.abs(clr - r_coll) < np.float32(self.cs.dense_error_m)
+                if self.refine and amb.any():
+                    ii = np.nonzero(amb)
+                    world = np.column_stack([x[ii], y[ii]]).astype(np.float64) * unit + origin
+                    clr = clr.copy()
+                    clr[ii] = self.cs._clearance_sparse(world).astype(np.float32)
+            elif extra:
                 clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape).astype(np.float32)
+            else:  # sparse, hot path: the band grid answers most samples without the tree
+                hit = self.cs.collides(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
+                clr = np.where(hit, np.float32(0.0), np.float32(np.inf))
             length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
             # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
             # in collision over the sample interval, rounded up — >= 1 iff any sample collides,
@@ -384,13 +395,14 @@ def ga_config(cfg: PlannerConfig, h_m: float, time_budget_s: float | None) -> GA
 
 def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.ndarray):
     """The fittest individual whose spline is free at 4x the sampling density — checked
-    both on the fitness's own sampling and on exactly the samples handed on."""
+    both on the fitness's own sampling and on exactly the samples handed on. Candidates
+    are tried best first, so usually one is checked (once per run, not a hot path)."""
     cand = np.vstack([x_best[None], X[np.argsort(F)]])
-    dense = fit.terms(cand, density=4)
-    for i in np.flatnonzero(dense["hits"] == 0):
-        pts = fit.samples(cand[i][None], density=4)[0]
-        if (fit.cs.clearance(pts) >= fit.radius - EPS_M).all():
-            return cand[i], True
+    for x in cand:
+        if fit.terms(x[None], density=4, details=False)["hits"][0] == 0:
+            pts = fit.samples(x[None], density=4)[0]
+            if fit.cs.clear_of(pts, fit.radius).all():
+                return x, True
     return cand[0], False
 
 

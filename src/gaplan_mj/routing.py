@@ -59,21 +59,45 @@ def segment_free(cs: CSpace, a, b, clearance_m: float, step_m: float | None = No
     step = step_m or 0.5 * min(cs.resolution_m, cs.radius_m)
     n = max(2, int(np.ceil(np.linalg.norm(np.asarray(b) - a) / step)) + 1)
     pts = a + np.linspace(0.0, 1.0, n)[:, None] * (np.asarray(b) - a)
-    return bool((cs.clearance(pts) >= clearance_m - EPS_M).all())
+    return bool(cs.clear_of(pts, clearance_m).all())
 
 
-def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
-    """Nodes where ``clearance >= clearance_m``; an edge also needs its midpoint free."""
+def _lattice_geometry(cs: CSpace, spacing_m: float):
+    """Node positions of a lattice over the map, and (dense C-space only) the clearance
+    at every node and every edge midpoint, so that lattices at several clearances share
+    one set of queries. Cached on the C-space per spacing."""
+    cache = cs.__dict__.setdefault("_lattice_cache", {})
+    key = round(spacing_m, 9)
+    if key in cache:
+        return cache[key]
     g = cs.grid
     lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
     nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
     ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
     jj, ii = np.meshgrid(np.arange(nx), np.arange(ny))
     xy = lo + np.column_stack([jj.ravel(), ii.ravel()]) * spacing_m
-    free = (cs.clearance(xy) >= clearance_m - EPS_M).reshape(ny, nx)
+    clr = mids = None
+    if cs.representation == "dense":
+        clr = cs.clearance(xy).reshape(ny, nx)
+        # the edge from node (i, j) towards (i + dy, j + dx) has its midpoint half a step
+        # along; indexed by its source node, like the masks in `build_lattice`
+        mids = {(dy, dx): cs.clearance(xy + 0.5 * spacing_m * np.array([dx, dy])).reshape(ny, nx) for dy, dx in _NEIGHBOURS}
+    cache[key] = (lo, nx, ny, xy, clr, mids)
+    return cache[key]
+
+
+def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
+    """Nodes where ``clearance >= clearance_m``; an edge also needs its midpoint free and,
+    on a diagonal, both side nodes (no corner cutting)."""
+    lo, nx, ny, xy, clr, mids = _lattice_geometry(cs, spacing_m)
+    if clr is not None:
+        free = clr >= clearance_m - EPS_M
+    else:
+        free = cs.clear_of(xy, clearance_m).reshape(ny, nx)
     ids = -np.ones((ny, nx), np.int64)
     ids[free] = np.arange(int(free.sum()))
     pad = np.pad(ids, 1, constant_values=-1)
+    node_xy = xy[free.ravel()]
     rows, cols, w = [], [], []
     for dy, dx in _NEIGHBOURS:
         a = pad[1:-1, 1:-1]
@@ -81,20 +105,17 @@ def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
         m = (a >= 0) & (b >= 0)
         if dx and dy:  # no corner cutting: both side nodes must be free too
             m &= (pad[1 + dy : ny + 1 + dy, 1:-1] >= 0) & (pad[1:-1, 1 + dx : nx + 1 + dx] >= 0)
+        if mids is not None:
+            m &= mids[(dy, dx)] >= clearance_m - EPS_M
         ra, rb = a[m], b[m]
+        if mids is None and ra.size:
+            ok = cs.clear_of(0.5 * (node_xy[ra] + node_xy[rb]), clearance_m)
+            ra, rb = ra[ok], rb[ok]
         rows.append(ra)
         cols.append(rb)
         w.append(np.full(ra.size, spacing_m * np.hypot(dx, dy)))
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
-    wt = np.concatenate(w)
-    node_xy = xy[free.ravel()]
-    if r.size:
-        mid = 0.5 * (node_xy[r] + node_xy[c])
-        ok = cs.clearance(mid) >= clearance_m - EPS_M
-        r, c, wt = r[ok], c[ok], wt[ok]
     n = node_xy.shape[0]
-    graph = coo_matrix((wt, (r, c)), shape=(n, n)).tocsr()
+    graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
     return Lattice(node_xy, ids, graph, lo, spacing_m)
 
 
