@@ -79,7 +79,7 @@ def span_speeds(ctrl: np.ndarray, degree: int) -> np.ndarray:
     return win.max(axis=2)
 
 
-@lru_cache(maxsize=4096)
+@lru_cache(maxsize=1024)
 def _span_block(n_ctrl: int, degree: int, span: int, n: int, last: bool) -> np.ndarray:
     k = effective_degree(n_ctrl, degree)
     t = clamped_knots(n_ctrl, k)
@@ -100,7 +100,9 @@ def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarra
     return np.vstack([_span_block(n_ctrl, degree, j, int(n), j == last) for j, n in enumerate(per_span)])
 
 
-@lru_cache(maxsize=512)
+# Bounded: a long path's basis is several MB (8,000 samples x 115 control points), and a
+# few generations' worth of reuse is all the hit rate there is.
+@lru_cache(maxsize=48)
 def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     """`span_basis` and its row differences as float32, cached (the GA's hot path):
     ``diff(B @ C) == diff(B) @ C``, so step vectors come from a GEMM, not a pass."""
