@@ -334,7 +334,8 @@ def write_markdown(res: dict, path: Path, plot_dir: Path) -> None:
     lines = ["# Benchmarks", "", f"Made by `python scripts/bench.py{' --quick' if res['quick'] else ''}` on {res['machine']}; "
              "raw figures in `docs/results/bench.json`. Medians over runs; OMPL planners get gaplan `default`'s median wall time "
              "on each problem. Length ratio = path length / fast-marching geodesic on the same C-space. A path counts as a "
-             "success only if collision-free for the robot disc, judged by an exact C-space to within 1 cm.", ""]
+             "success only if collision-free for the robot disc, judged by an exact C-space to within 1 cm. "
+             f"OMPL: {res.get('ompl', 'installed')}.", ""]
 
     def cell(r, k, fmt):
         return "—" if r is None or r.get(k) is None else fmt.format(r[k])
@@ -424,6 +425,12 @@ def main():
     res = json.loads(args.reuse.read_text()) if args.reuse else {}
     res.update({"quick": args.quick, "machine": f"{platform.machine()}, {platform.python_version()}, 2 cores"})
     if "planners" in want:
+        try:
+            import ompl  # noqa: F401
+
+            res["ompl"] = "installed"
+        except ImportError:
+            res["ompl"] = "not installed: its rows are skipped (pip install ompl)"
         res["planners"] = bench_planners(args.quick)
     if "fitness" in want:
         pb, scn, X_init, X_ga = bench_fitness.capture("s3")
