@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from conftest import MAPS, SCENARIOS
+from conftest import SCENARIOS
 from gaplan_mj.config import parse_scenario
 from gaplan_mj.problem import load_grid
 from gaplan_mj.scene import build_scene, merge_rectangles, robot_model_path

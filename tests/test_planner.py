@@ -1,7 +1,5 @@
 """The path planner: Eq. 2 by hand, vectorised = loop, quality against fast marching."""
 
-import time
-
 import numpy as np
 import pytest
 from conftest import SCENARIOS, exact_clearance

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import copy
 import difflib
-import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -314,6 +313,3 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple = ()) -> Scenar
         raise ConfigError(f"{p}: not valid YAML ({first[:160]})") from None
     return parse_scenario(raw, source=str(p), base_dir=p.parent, overrides=overrides)
 
-
-def finite_pair(v) -> bool:
-    return len(v) == 2 and all(math.isfinite(float(x)) for x in v)

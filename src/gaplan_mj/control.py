@@ -200,7 +200,6 @@ class PIDController:
         self.integral = 0.0
         self.d_filt = 0.0
         self.prev_ct: float | None = None
-        self.length = prof.length_m
 
     def command(self, pose, dt: float) -> Command:
         c = self.cfg

@@ -108,11 +108,6 @@ class OccupancyGrid:
         """Inverse of `cell_to_world`: fractional cell coordinates of world points."""
         return (np.asarray(xy_m, dtype=float) - np.asarray(self.origin_xy_m)) / self.resolution_m - 0.5
 
-    def contains(self, xy_m: np.ndarray) -> np.ndarray:
-        """``(N,)`` bool: world points inside the map's rectangle."""
-        c = self.world_to_cell(xy_m)
-        return (c[..., 0] >= 0) & (c[..., 0] < self.width) & (c[..., 1] >= 0) & (c[..., 1] < self.height)
-
 
 # ----------------------------------------------------------------------------- images
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -56,10 +56,6 @@ class PlanResult:
     population_genes: list[tuple[int, np.ndarray]] = field(default_factory=list)
     routes_xy_m: list[np.ndarray] = field(default_factory=list)
     tried: list[str] = field(default_factory=list)
-
-    @property
-    def control_xy_m(self) -> np.ndarray:
-        return self.waypoints_xy_m
 
 
 class PathFitness:
