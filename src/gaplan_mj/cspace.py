@@ -187,7 +187,6 @@ class CSpace:
 
     def _build_sparse(self) -> None:
         b = self._blocked_pad
-        inner = np.zeros_like(b)
         # boundary = blocked with a free 4-neighbour; the outer ring needs no outward check
         nb_free = np.zeros_like(b)
         nb_free[1:] |= ~b[:-1]
@@ -195,7 +194,6 @@ class CSpace:
         nb_free[:, 1:] |= ~b[:, :-1]
         nb_free[:, :-1] |= ~b[:, 1:]
         boundary = b & nb_free
-        del inner
         rows, cols = np.nonzero(boundary)
         h = self.resolution_m
         centres = self._origin_pad + (np.column_stack([cols, rows]) + 0.5) * h

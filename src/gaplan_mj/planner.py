@@ -426,12 +426,10 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             n_routed = max(1, int(round(cfg.route_fraction * cfg.population)))
             Xr = routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng)
             budget = max(cfg.population - n_routed, 0) * 4
-            if cfg.population - n_routed > 0:
+            X0, F0 = Xr, fit(Xr)
+            if cfg.population - n_routed > 0:  # the rest random, already evaluated there
                 Xq, Fq, _ = random_init(fit, cfg.population - n_routed, budget, rng)
-                X0 = np.vstack([Xr, Xq])
-            else:
-                X0 = Xr
-            F0 = fit(X0)
+                X0, F0 = np.vstack([Xr, Xq]), np.concatenate([F0, Fq])
             tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)")
         else:
             X0, F0, _ = random_init(fit, cfg.population, cfg.init_budget, rng)
@@ -439,7 +437,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
         remaining = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
         gcfg = ga_config(cfg, h, remaining)
 
-        def _on_gen(g, X, F, _n=n):
+        def _on_gen(g, X, F):
             if keep_population:
                 pop_log.append((gens_total + g, X.copy()))
             if on_generation is not None:
