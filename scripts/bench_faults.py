@@ -1,4 +1,5 @@
-"""Which faults the robot survives: s1-s3 under `pid`, each fault alone.
+"""Which faults the robot survives: s1-s3 under `pid`, each fault alone, with heading from
+the wheel encoders (ARIA's odometry) and from the gyro (`controller.heading_source`).
 
     python scripts/bench_faults.py [--out docs/results/bench_faults.json]
 
@@ -36,16 +37,18 @@ def main():
     ap.add_argument("--out", type=Path)
     args = ap.parse_args()
     res = {}
-    for fault, over in FAULTS.items():
+    for heading in ("encoders", "gyro"):
+      for fault, over in FAULTS.items():
         for name in ("s1", "s2", "s3"):
-            scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", over)
+            scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", [*over, f"controller.heading_source={heading}"])
             pb = build_problem(scn)
             rng = np.random.default_rng(scn.planner.seed)
             pr = plan(pb, scn.planner, rng, keep_population=False)
             r = simulate(scn, pb.cspace, pr.path_xy_m, pb.goal_xy_m, rng=rng)
-            res.setdefault(fault, {})[name] = {"status": r.status, "collisions": r.collisions, "final_distance_m": r.final_distance_m,
-                                               "odometry_drift_m": r.odometry_drift_m, "max_crosstrack_m": r.max_crosstrack_m}
-            print(fault, name, r.status, f"{r.final_distance_m:.3f} m off", f"{r.collisions} collisions", flush=True)
+            res.setdefault(heading, {}).setdefault(fault, {})[name] = {
+                "status": r.status, "collisions": r.collisions, "final_distance_m": r.final_distance_m,
+                "odometry_drift_m": r.odometry_drift_m, "max_crosstrack_m": r.max_crosstrack_m}
+            print(heading, fault, name, r.status, f"{r.final_distance_m:.3f} m off", f"{r.collisions} collisions", flush=True)
     if args.out:
         args.out.write_text(json.dumps(res, indent=1))
 

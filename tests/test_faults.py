@@ -58,3 +58,12 @@ def test_sonar_noise_is_on_the_readings():
     db = b.log.sonar_m[:n]
     both = (da > 0) & (db > 0) & (da < 4.5)
     assert 0.03 < np.std((db - da)[both]) < 0.08
+
+
+def test_gyro_heading_survives_the_shove_that_encoders_do_not():
+    shove = "faults.push={time_s: 5.0, impulse_Ns: [0.0, 2.0]}"
+    enc = run("s1", [shove])
+    gyro = run("s1", [shove, "controller.heading_source=gyro"])
+    assert enc.status != "reached"
+    assert gyro.status == "reached" and gyro.collisions == 0
+    assert run("s3", ["controller.heading_source=gyro"]).status == "reached"

@@ -129,6 +129,7 @@ class ControllerConfig(_Strict):
     lc: Finite = 10.0
     rc: Finite = 0.5
     pose_source: Literal["odometry", "truth"] = "odometry"
+    heading_source: Literal["encoders", "gyro"] = "encoders"
     replan_distance: Positive = 0.3
     # crosstrack/heading PID (gains per README "Controllers")
     kp_crosstrack: NonNeg = 8.0

@@ -51,8 +51,10 @@ class Odometry:
     def ticks(self, phi_rad: float) -> int:
         return math.floor(phi_rad * self.r / self.tick)
 
-    def update(self, phi_l: float, phi_r: float) -> tuple[float, float]:
-        """Absolute wheel angles [rad] -> (distance, rotation) increments this update."""
+    def update(self, phi_l: float, phi_r: float, dth_gyro: float | None = None) -> tuple[float, float]:
+        """Absolute wheel angles [rad] -> (distance, rotation) increments this update.
+        With ``dth_gyro`` [rad] (the gyro's yaw rate times dt) the rotation comes from it
+        instead of the wheel difference, which a wrong wheel radius or a slide corrupts."""
         tl, tr = self.ticks(phi_l), self.ticks(phi_r)
         if self._tl is None:
             self._tl, self._tr = tl, tr
@@ -60,10 +62,10 @@ class Odometry:
         dl = (tl - self._tl) * self.tick
         dr = (tr - self._tr) * self.tick
         self._tl, self._tr = tl, tr
-        if dl == 0.0 and dr == 0.0:
+        if dl == 0.0 and dr == 0.0 and dth_gyro is None:
             return 0.0, 0.0
         ds = 0.5 * (dl + dr) * self.k_d
-        dth = (dr - dl) / self.b * self.k_th
+        dth = (dr - dl) / self.b * self.k_th if dth_gyro is None else dth_gyro
         mid = self.th + 0.5 * dth
         self.x += ds * math.cos(mid)
         self.y += ds * math.sin(mid)

@@ -163,6 +163,7 @@ def simulate(
     wpid_l = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
     wpid_r = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
     use_truth = c.pose_source == "truth"
+    use_gyro = c.heading_source == "gyro"
     gx, gy = float(goal_xy_m[0]), float(goal_xy_m[1])
     # The robot aims at half the tolerance by its own belief, so that a little odometry
     # drift does not leave it outside the tolerance in truth, which is what is judged.
@@ -195,7 +196,8 @@ def simulate(
             t = step * dt
             phl, phr = float(qpos[ql]), float(qpos[qr])
             wl, wr = float(qvel[vl]), float(qvel[vr])
-            odom.update(phl, phr)
+            # the gyro (body yaw rate; the IMU site is aligned with the body) read every step
+            odom.update(phl, phr, float(qvel[5]) * dt if use_gyro else None)
             tx, ty = float(qpos[0]), float(qpos[1])
             tth = _yaw(qpos[3:7])
             pose = (tx, ty, tth) if use_truth else odom.pose
