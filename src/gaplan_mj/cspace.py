@@ -152,6 +152,8 @@ class CSpace:
         self._build_sparse()  # the boundary tree: the whole sparse C-space, and dense's exact fallback
         if representation == "dense":
             self._build_dense()
+        else:
+            self._band_for(self.radius_m)  # every sparse collision test reads it
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ builders
@@ -202,17 +204,7 @@ class CSpace:
         self._tree = cKDTree(centres)
         self._centres = centres
         self._k = int(min(4, len(centres)))
-        # 0: every point of the cell is free (a disc of R + half the cell diagonal around
-        # its centre is clear); 1: the cell is blocked; 2: the band in between, where only
-        # an exact query can tell. Most spline samples fall in 0, so collision tests skip
-        # the tree.
-        r_cells = self.radius_m / h + 0.5 * math.sqrt(2.0)
-        pad = int(math.ceil(r_cells)) + 1
-        near = dilate_disc(np.pad(b, pad, constant_values=True), r_cells)[pad:-pad, pad:-pad]
-        band = np.full(b.shape, 2, np.uint8)
-        band[~near] = 0
-        band[b] = 1
-        self._band = band
+        self._bands: dict[float, np.ndarray] = {}
 
     # ------------------------------------------------------------------ queries
 
@@ -220,7 +212,8 @@ class CSpace:
     def nbytes(self) -> int:
         n = self._blocked_pad.nbytes + self.free_cells.nbytes + self.labels.nbytes
         # cKDTree keeps its own copy of the data plus an index array and nodes.
-        n += self._centres.nbytes * 2 + self._centres.shape[0] * 8 + self._tree.size * 64 + self._band.nbytes
+        n += self._centres.nbytes * 2 + self._centres.shape[0] * 8 + self._tree.size * 64
+        n += sum(b.nbytes for b in self._bands.values())
         if self.representation == "dense":
             n += self._field.nbytes
         return int(n)
@@ -287,11 +280,12 @@ class CSpace:
         return clearance_m
 
     def _band_for(self, radius_m: float) -> np.ndarray:
-        if abs(radius_m - self.radius_m) < 1e-12:
-            return self._band
+        """``(H+2, W+2)`` uint8 per cell, for clearance ``radius_m``: 0 every point of the
+        cell is clear (a disc of radius + half the cell diagonal around its centre is);
+        1 the cell is blocked; 2 the band in between, where only an exact query can tell.
+        Built on first use (sparse collision tests) and cached per radius."""
         key = round(radius_m, 9)
-        cache = self.__dict__.setdefault("_bands", {})
-        if key not in cache:
+        if key not in self._bands:
             b = self._blocked_pad
             r_cells = radius_m / self.resolution_m + 0.5 * math.sqrt(2.0)
             pad = int(math.ceil(r_cells)) + 1
@@ -299,8 +293,12 @@ class CSpace:
             band = np.full(b.shape, 2, np.uint8)
             band[~near] = 0
             band[b] = 1
-            cache[key] = band
-        return cache[key]
+            self._bands[key] = band
+        return self._bands[key]
+
+    @property
+    def _band(self) -> np.ndarray:
+        return self._band_for(self.radius_m)
 
     def clear_of(self, xy_m: np.ndarray, radius_m: float) -> np.ndarray:
         """``(N,)`` bool: clearance of each point is at least ``radius_m`` [m]. With
