@@ -10,15 +10,52 @@ from gaplan_mj.config import load_scenario
 from gaplan_mj.control import TICK_M, Odometry
 from gaplan_mj.planner import plan
 from gaplan_mj.problem import build_problem
+from gaplan_mj.run import plan_and_drive
 from gaplan_mj.sim import simulate
 
 
 def run(name, overrides):
-    scn = load_scenario(SCENARIOS / f"{name}.yaml", overrides)
-    pb = build_problem(scn)
-    rng = np.random.default_rng(scn.planner.seed)
-    pr = plan(pb, scn.planner, rng, keep_population=False)
-    return simulate(scn, pb.cspace, pr.path_xy_m, pb.goal_xy_m, rng=rng)
+    """Plan and drive as the CLI does (replanning included)."""
+    return plan_and_drive(load_scenario(SCENARIOS / f"{name}.yaml", overrides))[2]
+
+
+#: The robustness issue's magnitudes, each alone.
+SPEC_FAULTS = {
+    "odometry_error_0.0075": "faults.odometry_error=0.0075",
+    "wheel_radius_+5%": "faults.wheel_radius_error=0.05",
+    "wheel_radius_-5%": "faults.wheel_radius_error=-0.05",
+    "floor_friction_0.3": "faults.floor_friction=0.3",
+    "shove_2Ns": "faults.push={time_s: 5.0, impulse_Ns: [0.0, 2.0]}",
+    "sonar_noise_0.02": "faults.sonar_noise_m=0.02",
+}
+
+
+@pytest.mark.parametrize("name", ["s1", "s2", "s3"])
+@pytest.mark.parametrize("fault", list(SPEC_FAULTS))
+def test_each_fault_alone_is_survived(fault, name):
+    r = run(name, [SPEC_FAULTS[fault]])
+    assert r.status == "reached", r.events
+    assert r.collisions == 0 and r.final_distance_m <= 0.05
+    assert r.min_clearance_m > 0.18  # never touched a wall
+
+
+def test_localisation_learns_the_wrong_wheel_and_odometry_alone_does_not():
+    r = run("s1", ["faults.wheel_radius_error=0.05"])
+    assert r.wheel_scales[0] == pytest.approx(1.05, abs=0.005)
+    assert r.wheel_scales[1] == pytest.approx(1.0, abs=0.005)
+    assert r.odometry_drift_m > 1.0 and r.max_pose_error_m < 0.02
+    bare = run("s1", ["faults.wheel_radius_error=0.05", "controller.localisation=none"])
+    assert bare.status != "reached"
+    # lost, it is still stopped by the sonar guard before a wall, never driven into one
+    assert bare.collisions == 0 and bare.guard_stops >= 1
+
+
+def test_thrown_off_the_path_it_replans_and_reaches():
+    r = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])
+    assert any("left the path" in e for e in r.events)
+    assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
+    t, path = r.replans[0]
+    assert t > 5.0 and np.linalg.norm(path[-1] - r.log.true_pose[-1, :2]) < 0.06  # planned to the goal
 
 
 def test_odometry_scale_error_by_hand():
@@ -41,8 +78,16 @@ def test_shove_moves_the_robot_and_truth_recovers():
     assert r.status == "reached" and r.collisions == 0
 
 
+def run_no_replan(name, overrides):
+    scn = load_scenario(SCENARIOS / f"{name}.yaml", overrides)
+    pb = build_problem(scn)
+    rng = np.random.default_rng(scn.planner.seed)
+    pr = plan(pb, scn.planner, rng, keep_population=False)
+    return simulate(scn, pb.cspace, pr.path_xy_m, pb.goal_xy_m, rng=rng)
+
+
 def test_leaving_the_path_stops_safely():
-    r = run("s3", ["controller.pose_source=truth", "faults.push={time_s: 2.0, impulse_Ns: [0.0, -12.0]}"])
+    r = run_no_replan("s3", ["controller.pose_source=truth", "faults.push={time_s: 2.0, impulse_Ns: [0.0, -12.0]}"])
     assert r.status == "not_reached" and r.collisions == 0
     assert any("left the path" in e for e in r.events)
     t_stop = float(next(e for e in r.events if "left the path" in e).split("t = ")[1].split(" s")[0])
@@ -51,8 +96,9 @@ def test_leaving_the_path_stops_safely():
 
 
 def test_sonar_noise_is_on_the_readings():
-    a = run("s3", [])
-    b = run("s3", ["faults.sonar_noise_m=0.05"])
+    # without localisation the noisy sonar cannot steer the robot: same path, same pose
+    a = run("s3", ["controller.localisation=none"])
+    b = run("s3", ["faults.sonar_noise_m=0.05", "controller.localisation=none"])
     n = min(len(a.log.t_s), len(b.log.t_s)) // 4  # before the paths could diverge
     da = a.log.sonar_m[:n]
     db = b.log.sonar_m[:n]
@@ -62,8 +108,9 @@ def test_sonar_noise_is_on_the_readings():
 
 def test_gyro_heading_survives_the_shove_that_encoders_do_not():
     shove = "faults.push={time_s: 5.0, impulse_Ns: [0.0, 2.0]}"
-    enc = run("s1", [shove])
-    gyro = run("s1", [shove, "controller.heading_source=gyro"])
+    bare = "controller.localisation=none"
+    enc = run("s1", [shove, bare])
+    gyro = run("s1", [shove, bare, "controller.heading_source=gyro"])
     assert enc.status != "reached"
     assert gyro.status == "reached" and gyro.collisions == 0
     assert run("s3", ["controller.heading_source=gyro"]).status == "reached"

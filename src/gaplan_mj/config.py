@@ -130,7 +130,13 @@ class ControllerConfig(_Strict):
     rc: Finite = 0.5
     pose_source: Literal["odometry", "truth"] = "odometry"
     heading_source: Literal["encoders", "gyro"] = "encoders"
+    # sonar: the odometry is corrected by the sonars against the map (an EKF, see
+    # localisation.py); none: dead reckoning alone, as ARIA's bare odometry
+    localisation: Literal["sonar", "none"] = "sonar"
     replan_distance: Positive = 0.3
+    max_replans: Annotated[int, Field(ge=0, le=20)] = 3
+    # slow down so the robot can always stop before what its front sonars see
+    sonar_guard: bool = True
     # crosstrack/heading PID (gains per README "Controllers")
     kp_crosstrack: NonNeg = 8.0
     ki_crosstrack: NonNeg = 0.5

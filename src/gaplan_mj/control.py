@@ -47,6 +47,9 @@ class Odometry:
         self._tl = self._tr = None
         self.distance_m = 0.0
         self.turned_rad = 0.0
+        #: Each wheel's travel since the start as the encoders report it, odometry error
+        #: included (nominal radius) [m].
+        self.left_m = self.right_m = 0.0
 
     def ticks(self, phi_rad: float) -> int:
         return math.floor(phi_rad * self.r / self.tick)
@@ -65,7 +68,11 @@ class Odometry:
         if dl == 0.0 and dr == 0.0 and dth_gyro is None:
             return 0.0, 0.0
         ds = 0.5 * (dl + dr) * self.k_d
-        dth = (dr - dl) / self.b * self.k_th if dth_gyro is None else dth_gyro
+        dth_enc = (dr - dl) / self.b * self.k_th
+        # the wheel travels the (faulty) encoders report, for the localisation filter
+        self.left_m += ds - 0.5 * self.b * dth_enc
+        self.right_m += ds + 0.5 * self.b * dth_enc
+        dth = dth_enc if dth_gyro is None else dth_gyro
         mid = self.th + 0.5 * dth
         self.x += ds * math.cos(mid)
         self.y += ds * math.sin(mid)

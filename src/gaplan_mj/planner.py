@@ -491,3 +491,38 @@ def _empty(problem: PlanningProblem, cfg: PlannerConfig, status: str, msg: str, 
         fitness=math.inf, length_m=0.0, min_clearance_m=0.0, collisions=0, generations=0, evaluations=0,
         time_s=time.perf_counter() - t0, n_waypoints=0, degree=cfg.degree, alpha_cells=0.0,
     )
+
+
+def replanner(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator, *, log: list | None = None):
+    """A ``replan(pose) -> path (K, 2) | None`` for the simulation: the GA again, from
+    where the robot believes it stopped, to the same goal, with the run's generator.
+
+    A robot stopped beside a wall can be closer to it than the planning margin; it then
+    plans from the nearest point of the free C-space within 0.15 m and backs onto it
+    in a straight line (the robot's own disc is clear there, or it would be touching).
+    ``log`` collects each replan's `PlanResult`.
+    """
+    from dataclasses import replace
+
+    cs = problem.cspace
+
+    def replan(pose):
+        xy = np.asarray(pose[:2], float)
+        lead = None
+        if not cs.is_free(xy[None])[0]:
+            a = np.linspace(0.0, 2.0 * math.pi, 48, endpoint=False)
+            r = np.arange(1, 16) * 0.01
+            cand = (xy[None, None, :] + r[:, None, None] * np.stack([np.cos(a), np.sin(a)], -1)[None]).reshape(-1, 2)
+            free = cs.is_free(cand)
+            if not free.any():
+                return None
+            lead, xy = xy, cand[int(np.argmax(free))]  # rings go outwards: the first free is the nearest
+        pr = plan(replace(problem, start_xy_m=xy), cfg, rng, keep_population=False)
+        if log is not None:
+            log.append(pr)
+        if not pr.feasible:
+            return None
+        path = pr.path_xy_m
+        return path if lead is None else np.vstack([lead[None], path])
+
+    return replan

@@ -213,6 +213,8 @@ class Recorder:
         rec.log("top/trail", rr.Points2D.from_fields(radii=0.8, colors=[220, 40, 40]), static=True)
         rr.send_columns("top/odometry", indexes=tc, columns=rr.Points2D.columns(positions=self.px(log.odom_pose[:, :2])), recording=rec)
         rec.log("top/odometry", rr.Points2D.from_fields(radii=2.0, colors=[250, 200, 30]), static=True)
+        rr.send_columns("top/estimate", indexes=tc, columns=rr.Points2D.columns(positions=self.px(log.est_pose[:, :2])), recording=rec)
+        rec.log("top/estimate", rr.Points2D.from_fields(radii=2.0, colors=[60, 120, 250]), static=True)
         rr.send_columns("top/ghost", indexes=tc, columns=rr.Points2D.columns(positions=self.px(log.ghost_xy_m)), recording=rec)
         rec.log("top/ghost", rr.Points2D.from_fields(radii=3.0, colors=[40, 200, 200, 160], labels=["ghost"]), static=True)
         # sonar rays: 8 strips a row, from each transducer to its echo (or 5 m)
@@ -241,7 +243,10 @@ class Recorder:
                             columns=rr.Transform3D.columns(translation=np.tile([0.0, y, 0.0], (n, 1)), quaternion=wq), recording=rec)
             rec.log(f"world/robot/{name}/tyre", rr.Boxes3D(half_sizes=[[0.05, 0.0125, 0.05]], colors=[25, 25, 25], fill_mode="solid"), static=True)
             rec.log(f"world/robot/{name}/spoke", rr.LineStrips3D([[[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]]], colors=[230, 230, 230], radii=0.004), static=True)
+        pe = np.hypot(*(log.est_pose[:, :2] - xy).T)
         series = {
+            "plots/localisation/pose_error_m": pe,
+            "plots/localisation/odometry_error_m": np.hypot(*(log.odom_pose[:, :2] - xy).T),
             "plots/tracking/crosstrack_m": log.crosstrack_m,
             "plots/tracking/heading_error_rad": log.heading_err_rad,
             "plots/wheels/left_cmd": log.wheel_cmd_radps[:, 0],
@@ -253,6 +258,15 @@ class Recorder:
             series[f"plots/sonar/{i}"] = log.sonar_m[:, i]
         for path, values in series.items():
             rr.send_columns(path, indexes=tc, columns=rr.Scalars.columns(scalars=values), recording=rec)
+
+    def log_replans(self, replans) -> None:
+        """Each path planned again mid-run, shown from the moment it was planned.
+        ``replans``: ``[(t_s, path_xy_m (K, 2)), ...]``."""
+        for k, (t_s, path) in enumerate(replans, 1):
+            self.rec.set_time("sim_time", duration=float(t_s))
+            self.rec.log("top/replans", rr.LineStrips2D([self.px(np.asarray(path))], colors=[250, 120, 30], radii=1.0,
+                                                          labels=[f"replan {k}"]))
+        self.rec.reset_time()
 
     def log_summary(self, summary_json: str) -> None:
         self.rec.log("summary", rr.TextDocument(summary_json, media_type="text/plain"), static=True)

@@ -18,7 +18,7 @@ import yaml
 
 from . import bspline
 from .config import Scenario
-from .planner import PathFitness, PlanResult, plan
+from .planner import PathFitness, PlanResult, plan, replanner
 from .problem import PlanningProblem, build_problem
 from .summary import SCHEMA, plan_section, sim_section, write_json_atomic
 
@@ -152,16 +152,22 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
             else:
                 sbar = _progress(int(math.ceil(scn.sim.max_time)), "drive", "sim s", opts.quiet)
                 try:
+                    replans: list[PlanResult] = []
                     sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, scene=scene, viewer=opts.viewer,
-                                   on_progress=lambda t: sbar.update(1), rng=rng)
+                                   on_progress=lambda t: sbar.update(1), rng=rng,
+                                   replan=replanner(problem, scn.planner, rng, log=replans))
                 finally:
                     sbar.close()
                 summary["sim"] = sim_section(sim)
+                summary["sim"]["replan_plans"] = [
+                    {"status": q.status, "length_m": round(q.length_m, 4), "generations": q.generations,
+                     "evaluations": q.evaluations, "time_s": round(q.time_s, 4)} for q in replans]
                 status = sim.status
                 if rec is not None and sim.log is not None:
                     from .sim import sonar_poses
 
                     rec.log_sim(sim.log, sonar_poses(scene.model))
+                    rec.log_replans(sim.replans)
                 if status == "interrupted":
                     raise KeyboardInterrupt
     except KeyboardInterrupt:
@@ -182,6 +188,20 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
     return RunOutcome(status, EXIT[status], summary, pr, sim, problem, files)
 
 
+def plan_and_drive(scn: Scenario, problem: PlanningProblem | None = None):
+    """Plan and drive without recording or pictures, as the CLI does (same generator,
+    same replanning): ``(problem, plan, sim result or None)``. For tests and benchmarks."""
+    from .sim import simulate
+
+    problem = problem or build_problem(scn)
+    rng = np.random.default_rng(scn.planner.seed)
+    pr = plan(problem, scn.planner, rng, keep_population=False)
+    if not pr.feasible:
+        return problem, pr, None
+    sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, rng=rng, replan=replanner(problem, scn.planner, rng))
+    return problem, pr, sim
+
+
 WALL_CLOCK = {"wall_time_s", "time_s", "build_time_s", "realtime_factor"}
 
 
@@ -190,8 +210,11 @@ def _reproducible(summary: dict) -> dict:
     paths (so two runs of one seed give equal recordings), and without the long arrays
     the recording holds anyway."""
     def strip(d):
-        return {k: (strip(v) if isinstance(v, dict) else v) for k, v in d.items()
-                if k not in WALL_CLOCK and k not in ("rrd", "path_world", "history")}
+        if isinstance(d, list):
+            return [strip(v) for v in d]
+        if not isinstance(d, dict):
+            return d
+        return {k: strip(v) for k, v in d.items() if k not in WALL_CLOCK and k not in ("rrd", "path_world", "history")}
     return strip(summary)
 
 

@@ -33,7 +33,8 @@ class SimLog:
 
     t_s: np.ndarray
     true_pose: np.ndarray  # (N, 3) x [m], y [m], theta [rad]
-    odom_pose: np.ndarray  # (N, 3)
+    odom_pose: np.ndarray  # (N, 3) dead reckoning alone
+    est_pose: np.ndarray  # (N, 3) what the controller steers by (odometry + sonar localisation)
     ghost_xy_m: np.ndarray  # (N, 2)
     crosstrack_m: np.ndarray
     heading_err_rad: np.ndarray
@@ -65,6 +66,17 @@ class SimResult:
     start_yaw_rad: float
     log: SimLog | None = None
     events: list[str] = field(default_factory=list)
+    #: Final and worst distance between the pose the controller used and the truth [m].
+    pose_error_m: float = 0.0
+    max_pose_error_m: float = 0.0
+    #: Wheel scale factors the localisation learnt ``(left, right)``; None without it.
+    wheel_scales: tuple[float, float] | None = None
+    sonar_used: int = 0
+    sonar_rejected: int = 0
+    relocalisations: int = 0
+    #: ``(t_s, path_xy_m (K, 2))`` for each path driven after a replan.
+    replans: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    guard_stops: int = 0
 
 
 def sonar_poses(model: mujoco.MjModel) -> np.ndarray:
@@ -98,6 +110,30 @@ def _yaw(q) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def _compose(a, b):
+    """SE(2) ``a * b`` for poses ``(x, y, theta)``."""
+    c, s_ = math.cos(a[2]), math.sin(a[2])
+    return a[0] + c * b[0] - s_ * b[1], a[1] + s_ * b[0] + c * b[1], a[2] + b[2]
+
+
+def _inverse(a):
+    c, s_ = math.cos(a[2]), math.sin(a[2])
+    return -c * a[0] - s_ * a[1], s_ * a[0] - c * a[1], -a[2]
+
+
+#: The speed guard: echoes whose hit point lies in the corridor the body sweeps
+#: driving straight on (half-width plus a margin) count; the robot keeps a gap it can
+#: stop within, plus the 20 ms a sweep is old at full speed [m].
+GUARD_SONARS = (1, 2, 3, 4)
+GUARD_HALF_WIDTH_M = 0.14 + 0.03
+GUARD_FRONT_M = 0.16
+GUARD_BUFFER_M = 0.03
+#: Contacts closer together than this are one collision [s].
+COLLISION_GAP_S = 0.5
+#: The guard holding the robot still this long counts as being stuck: stop and replan.
+GUARD_STUCK_S = 2.0
+
+
 def simulate(
     scn: Scenario,
     cspace: CSpace,
@@ -108,6 +144,7 @@ def simulate(
     viewer: bool = False,
     scene: Scene | None = None,
     rng: np.random.Generator | None = None,
+    replan=None,
 ) -> SimResult:
     """Run the closed loop until the goal is reached (and the robot nearly still) or
     ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second.
@@ -118,13 +155,22 @@ def simulate(
     the shove is an impulse on the body; sonar noise is on the readings. ``rng`` draws
     them (the run's generator, after planning).
 
-    If the robot believes it is more than ``controller.replan_distance`` off the path it
-    stops — ramping down, never driving on — and the run ends ``not_reached``.
+    The controller steers by the odometry, corrected against the map by the sonar EKF
+    (``controller.localisation: sonar``) 50 times a second; in between, the correction
+    is held as a map-to-odometry transform, as ROS's ``map -> odom``. The sonar guard
+    caps the speed so the robot can stop before what its front sonars see.
+
+    If the robot believes it is more than ``controller.replan_distance`` off the path
+    (or the guard holds it still for ``GUARD_STUCK_S``) it stops — ramping down, never
+    driving on — and ``replan((x, y, theta)) -> path (K, 2) | None`` plans again from
+    where it believes it is, up to ``controller.max_replans`` times; without a new path
+    the run ends ``not_reached`` where it stopped.
     """
     rng = rng if rng is not None else np.random.default_rng(scn.planner.seed)
     c, s = scn.controller, scn.sim
     lim = limits_from(c)
     prof = profile(path_xy_m, lim)
+    min_time = prof.min_time_s
     yaw0 = start_yaw(scn, prof)
     start = prof.xy_m[0]
     f = scn.faults
@@ -146,24 +192,46 @@ def simulate(
     g_lo, g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
     sonar_adr = [int(m.sensor(n).adr[0]) for n in SONAR_NAMES]
     gyro_adr = int(m.sensor("imu_gyro").adr[0]) + 2
+    sonar_cutoff = float(m.sensor_cutoff[m.sensor(SONAR_NAMES[0]).id]) or 5.0
 
     e = f.odometry_error
     k_d, k_th = (1.0 + rng.uniform(-e, e), 1.0 + rng.uniform(-e, e)) if e > 0 else (1.0, 1.0)
     odom = Odometry((start[0], start[1], yaw0), WHEEL_RADIUS_M, TRACK_M, TICK_M, scale_dist=k_d, scale_rot=k_th)
+    mounts = sonar_poses(m)
+    mx_s, my_s = mounts[:, 0].tolist(), mounts[:, 1].tolist()
+    cos_s, sin_s = np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()
+    ekf = None
+    if c.localisation == "sonar":
+        from .localisation import SonarEKF
+
+        ekf = SonarEKF((start[0], start[1], yaw0), mounts, scene.walls_xyxy_m, TRACK_M, max_range_m=sonar_cutoff)
+    # map -> odometry correction; the controller's pose is corr * odom.pose
+    corr = (0.0, 0.0, 0.0)
+    ekf_l = ekf_r = 0.0
+    gyro_acc = 0.0
     base_id = m.body("base").id
     push_step = int(round(f.push.time_s / dt)) if f.push is not None else -1
     push_force = (f.push.impulse_Ns[0] / dt, f.push.impulse_Ns[1] / dt) if f.push is not None else (0.0, 0.0)
     sonar_sigma = f.sonar_noise_m
-    replan = c.replan_distance
+    replan_d = c.replan_distance
     stopping = False
-    ctrl = PIDController(c, prof, lim) if c.type == "pid" else PLeaderController(c, prof, lim)
-    truth = PathTracker(prof)
+    n_replans = 0
+    replans: list[tuple[float, np.ndarray]] = []
+
+    def follow(p):
+        return (PIDController(c, p, lim) if c.type == "pid" else PLeaderController(c, p, lim)), PathTracker(p)
+
+    ctrl, truth = follow(prof)
     limiter = RateLimiter(lim)
     tau = float(m.actuator_ctrlrange[0, 1])
     wpid_l = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
     wpid_r = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
     use_truth = c.pose_source == "truth"
     use_gyro = c.heading_source == "gyro"
+    guard = c.sonar_guard
+    v_cap = math.inf
+    guard_held_s = 0.0
+    guard_stops = 0
     gx, gy = float(goal_xy_m[0]), float(goal_xy_m[1])
     # The robot aims at half the tolerance by its own belief, so that a little odometry
     # drift does not leave it outside the tolerance in truth, which is what is judged.
@@ -171,14 +239,15 @@ def simulate(
     n_max = int(math.ceil(s.max_time / dt))
     every = max(1, int(round(1.0 / (s.log_hz * dt))))
     n_log = n_max // every + 2
-    L = {k: np.zeros((n_log, w)) for k, w in (("true", 3), ("odom", 3), ("ghost", 2), ("wcmd", 2), ("wmeas", 2), ("wang", 2), ("sonar", 8))}
+    L = {k: np.zeros((n_log, w)) for k, w in (("true", 3), ("odom", 3), ("est", 3), ("ghost", 2), ("wcmd", 2), ("wmeas", 2), ("wang", 2), ("sonar", 8))}
     S = {k: np.zeros(n_log) for k in ("t", "ct", "he", "v", "w", "gyro")}
     k_log = 0
     ct_sq = 0.0
     ct_max = 0.0
     n_ct = 0
+    pe_max = 0.0
     collisions = 0
-    touching = False
+    last_touch_s = -math.inf
     reached_at = None
     events: list[str] = []
     qpos, qvel, ctrl_arr, sd = d.qpos, d.qvel, d.ctrl, d.sensordata
@@ -191,24 +260,27 @@ def simulate(
     t0 = time.perf_counter()
     step = 0
     status = "not_reached"
+    pose = odom.pose
     try:
         for step in range(n_max):
             t = step * dt
             phl, phr = float(qpos[ql]), float(qpos[qr])
             wl, wr = float(qvel[vl]), float(qvel[vr])
             # the gyro (body yaw rate; the IMU site is aligned with the body) read every step
-            odom.update(phl, phr, float(qvel[5]) * dt if use_gyro else None)
+            dth_g = float(qvel[5]) * dt
+            gyro_acc += dth_g
+            odom.update(phl, phr, dth_g if use_gyro else None)
             tx, ty = float(qpos[0]), float(qpos[1])
             tth = _yaw(qpos[3:7])
-            pose = (tx, ty, tth) if use_truth else odom.pose
+            pose = (tx, ty, tth) if use_truth else (_compose(corr, odom.pose) if ekf is not None else odom.pose)
             cmd = ctrl.command(pose, dt)
-            if not stopping and abs(cmd.crosstrack) > replan:
+            if not stopping and abs(cmd.crosstrack) > replan_d:
                 stopping = True
-                events.append(f"left the path by {abs(cmd.crosstrack):.3f} m (> replan_distance {replan:g} m) at t = {t:.2f} s: stopping")
+                events.append(f"left the path by {abs(cmd.crosstrack):.3f} m (> replan_distance {replan_d:g} m) at t = {t:.2f} s: stopping")
             if stopping:
                 v, w = limiter(0.0, 0.0, dt)
             else:
-                v, w = limiter(cmd.v, cmd.w, dt)
+                v, w = limiter(min(cmd.v, v_cap), cmd.w, dt)
             tl, tr = wheel_targets(v, w)
             ctrl_arr[0] = wpid_l(tl, wl, dt)
             ctrl_arr[1] = wpid_r(tr, wr, dt)
@@ -229,18 +301,48 @@ def simulate(
                 d.xfrc_applied[base_id, 0:2] = 0.0
             if tick:
                 m.opt.disableflags |= sensor_off
+                # the sensors were computed from the state at the start of this step,
+                # the one the odometry read above
+                sonar = np.array([sd[a] for a in sonar_adr])
+                if sonar_sigma > 0:
+                    hit = sonar >= 0
+                    sonar[hit] = np.clip(sonar[hit] + rng.normal(0.0, sonar_sigma, int(hit.sum())), 0.0, sonar_cutoff)
+                if ekf is not None and not use_truth:
+                    ekf.predict(odom.left_m - ekf_l, odom.right_m - ekf_r, gyro_acc if use_gyro else None)
+                    ekf_l, ekf_r = odom.left_m, odom.right_m
+                    ekf.update(sonar)
+                    corr = _compose(ekf.pose, _inverse(odom.pose))
+                    pose = ekf.pose
+                gyro_acc = 0.0
+                if guard:
+                    ahead = math.inf
+                    for i in GUARD_SONARS:
+                        r = sonar[i]
+                        if r >= 0:
+                            hx, hy = mx_s[i] + r * cos_s[i], my_s[i] + r * sin_s[i]
+                            if hx > 0.0 and abs(hy) < GUARD_HALF_WIDTH_M:
+                                ahead = min(ahead, hx - GUARD_FRONT_M)
+                    v_cap = math.sqrt(2.0 * lim.decel * max(0.0, ahead - GUARD_BUFFER_M))
+                    if v_cap < 0.02 and not stopping and not ctrl.ghost.done:
+                        guard_held_s += every * dt
+                        if guard_held_s >= GUARD_STUCK_S:
+                            stopping = True
+                            guard_stops += 1
+                            events.append(f"sonar guard: a wall {ahead:.3f} m ahead held the robot for {guard_held_s:.1f} s at t = {t:.2f} s: stopping")
+                    else:
+                        guard_held_s = 0.0
+                pe = math.hypot(pose[0] - tx, pose[1] - ty)
+                if pe > pe_max:
+                    pe_max = pe
                 L["true"][k_log] = (tx, ty, tth)
                 L["odom"][k_log] = odom.pose
+                L["est"][k_log] = pose
                 gp = ctrl.tracker.point(ctrl.ghost.s_m)
                 L["ghost"][k_log] = gp[:2]
                 L["wcmd"][k_log] = (tl, tr)
                 L["wmeas"][k_log] = (wl, wr)
                 L["wang"][k_log] = (phl, phr)
-                L["sonar"][k_log] = [sd[a] for a in sonar_adr]
-                if sonar_sigma > 0:
-                    row = L["sonar"][k_log]
-                    hit = row >= 0
-                    row[hit] = np.clip(row[hit] + rng.normal(0.0, sonar_sigma, int(hit.sum())), 0.0, 5.0)
+                L["sonar"][k_log] = sonar
                 S["t"][k_log], S["ct"][k_log], S["he"][k_log] = t, ct_true, cmd.heading_err
                 S["v"][k_log], S["w"][k_log], S["gyro"][k_log] = v, w, sd[gyro_adr]
                 k_log += 1
@@ -249,16 +351,37 @@ def simulate(
             if d.ncon and g_hi > g_lo:
                 gg = d.contact.geom
                 hit = bool(((gg >= g_lo) & (gg < g_hi)).any())
-                if hit and not touching:
+            else:
+                hit = False
+            if hit:
+                # one collision per touch: a robot grinding along a wall makes and breaks
+                # contact every few steps, which is one event, not hundreds
+                if t - last_touch_s > COLLISION_GAP_S:
                     collisions += 1
-                    events.append(f"collision with a wall at t = {t:.2f} s, ({tx:.3f}, {ty:.3f}) m")
-                touching = hit
+                    if collisions <= 10:
+                        events.append(f"collision with a wall at t = {t:.2f} s, ({tx:.3f}, {ty:.3f}) m")
+                last_touch_s = t
             if t >= next_progress:
                 next_progress += 1.0
                 if on_progress is not None:
                     on_progress(t)
             if stopping and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
-                break
+                if replan is None or n_replans >= c.max_replans:
+                    if replan is not None:
+                        events.append(f"stopped at t = {t:.2f} s after {n_replans} replans (max_replans {c.max_replans})")
+                    break
+                n_replans += 1
+                new = replan(pose)
+                if new is None or len(new) < 2:
+                    events.append(f"replan {n_replans} from ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s found no feasible path: stopped")
+                    break
+                prof = profile(np.asarray(new, float), lim)
+                ctrl, truth = follow(prof)
+                replans.append((t, prof.xy_m.copy()))
+                events.append(f"replan {n_replans} from ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s: {prof.s_m[-1]:.2f} m to the goal")
+                stopping = False
+                guard_held_s = 0.0
+                continue
             if ctrl.ghost.done and not stopping:
                 bx, by, _ = pose
                 if math.hypot(bx - gx, by - gy) <= tol and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
@@ -277,12 +400,14 @@ def simulate(
     final = math.hypot(fx - gx, fy - gy)
     if status == "reached" and final > s.goal_tolerance:
         status = "not_reached"
-        events.append(f"odometry says the goal is reached, but the robot is truly {final:.3f} m from it")
+        events.append(f"the robot believes the goal is reached, but it is truly {final:.3f} m from it")
+    if collisions > 10:
+        events.append(f"... {collisions} collisions in all")
     if collisions and status != "interrupted":
         status = "collision"
     k = k_log
     log = SimLog(
-        t_s=S["t"][:k], true_pose=L["true"][:k], odom_pose=L["odom"][:k], ghost_xy_m=L["ghost"][:k],
+        t_s=S["t"][:k], true_pose=L["true"][:k], odom_pose=L["odom"][:k], est_pose=L["est"][:k], ghost_xy_m=L["ghost"][:k],
         crosstrack_m=S["ct"][:k], heading_err_rad=S["he"][:k], v_cmd_mps=S["v"][:k], w_cmd_radps=S["w"][:k],
         wheel_cmd_radps=L["wcmd"][:k], wheel_meas_radps=L["wmeas"][:k], wheel_angle_rad=L["wang"][:k],
         sonar_m=L["sonar"][:k], gyro_z_radps=S["gyro"][:k],
@@ -292,7 +417,12 @@ def simulate(
     return SimResult(
         status=status, reached=status == "reached", reach_time_s=reached_at, collisions=collisions,
         max_crosstrack_m=ct_max, rms_crosstrack_m=math.sqrt(ct_sq / max(n_ct, 1)), final_distance_m=final,
-        min_time_s=prof.min_time_s, sim_time_s=sim_t, wall_time_s=wall, steps=steps,
+        min_time_s=min_time, sim_time_s=sim_t, wall_time_s=wall, steps=steps,
         min_clearance_m=min_clear, odometry_drift_m=drift, realtime_factor=sim_t / max(wall, 1e-9),
         start_yaw_rad=yaw0, log=log, events=events,
+        pose_error_m=math.hypot(pose[0] - fx, pose[1] - fy), max_pose_error_m=max(pe_max, math.hypot(pose[0] - fx, pose[1] - fy)),
+        wheel_scales=ekf.scales if ekf is not None else None,
+        sonar_used=ekf.used if ekf is not None else 0, sonar_rejected=ekf.rejected if ekf is not None else 0,
+        relocalisations=ekf.relocalisations if ekf is not None else 0,
+        replans=replans, guard_stops=guard_stops,
     )

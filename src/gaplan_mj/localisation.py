@@ -1,0 +1,302 @@
+"""Sonar localisation against the known map: an extended Kalman filter over the pose and
+the two wheels' scale factors.
+
+The AmigoBot's encoders cannot see a wrong wheel radius, a slide or a shove; its eight
+sonars can, because the map says how far each should read. This is what SONARNL gives
+the real robot, done as an EKF rather than a particle filter because the start pose is
+known (tracking, not global localisation) and it must run at the sonar rate inside a
+simulation that runs 50 times faster than real time.
+
+State ``(x [m], y [m], theta [rad], k_left, k_right)``: the wheel scales multiply the
+encoder travel, so a true left wheel 5 % larger than assumed is ``k_left = 1.05`` once
+learnt, and the odometry between sonar ticks is right again. Measurements: each sonar's
+range, predicted by casting its ray against the map's wall rectangles (exactly the
+geometry the scene is compiled from), with an analytic Jacobian from the face it hits.
+
+Readings are gated one by one on their Mahalanobis distance, and rays that meet a
+wall at a grazing angle are not used (a hundredth of a radian moves their hit by
+centimetres, so the linearisation is wrong). If the filter rejects most of what it
+should be seeing for a while, it has lost track (a shove); it then widens its pose
+covariance so the next readings pull it back, rather than trusting dead reckoning forever.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: A chi-square gate at 1 degree of freedom: 3.5 sigma.
+GATE_CHI2 = 3.5**2
+#: Sweeps in a row with most readings rejected before the filter counts itself lost.
+LOST_TICKS = 5
+#: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
+RELOC_SWEEPS = 5
+#: A range residual beyond this counts as this much (a robust, truncated square) [m].
+RELOC_TRUNCATE_M = 0.10
+
+
+def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np.ndarray, max_range_m: float):
+    """First hit of each ray on a set of axis-aligned rectangles (the slab method).
+
+    Args:
+        origins_xy_m: ``(k, 2)`` ray origins.
+        angles_rad: ``(k,)`` ray directions.
+        boxes_xyxy_m: ``(B, 4)`` rectangles ``x0, y0, x1, y1``.
+        max_range_m: Rays that hit nothing closer read no hit.
+
+    Returns:
+        ``range_m (k,)`` (``inf`` for no hit, ``0`` for an origin inside a box) and
+        ``face (k,)``: 0 if the hit face is perpendicular to x, 1 if to y, -1 for no hit.
+    """
+    k = len(angles_rad)
+    if len(boxes_xyxy_m) == 0:
+        return np.full(k, np.inf), np.full(k, -1)
+    ux, uy = np.cos(angles_rad), np.sin(angles_rad)
+    # an axis-parallel ray: a tiny component instead of 0 keeps the slabs' inf/-inf
+    # right without a branch (the hit moves by < 1e-9 m at 5 m)
+    ux = np.where(np.abs(ux) < 1e-12, 1e-12, ux)
+    uy = np.where(np.abs(uy) < 1e-12, 1e-12, uy)
+    ix, iy = (1.0 / ux)[:, None], (1.0 / uy)[:, None]
+    ox, oy = origins_xy_m[:, 0:1], origins_xy_m[:, 1:2]
+    B = boxes_xyxy_m
+    ax, bx = (B[:, 0] - ox) * ix, (B[:, 2] - ox) * ix
+    ay, by = (B[:, 1] - oy) * iy, (B[:, 3] - oy) * iy
+    t0x, t0y = np.minimum(ax, bx), np.minimum(ay, by)
+    t_in = np.maximum(t0x, t0y)
+    t_out = np.minimum(np.maximum(ax, bx), np.maximum(ay, by))
+    t = np.where((t_in <= t_out) & (t_out >= 0.0), np.maximum(t_in, 0.0), np.inf)
+    j = np.argmin(t, axis=1)
+    rows = np.arange(k)
+    r = t[rows, j]
+    face = np.where(t0x[rows, j] >= t0y[rows, j], 0, 1)
+    none = ~(r <= max_range_m)
+    return np.where(none, np.inf, r), np.where(none, -1, face)
+
+
+@dataclass(frozen=True)
+class EKFNoise:
+    """Noise the filter assumes (not the faults' magnitudes, which it does not know)."""
+
+    sonar_sigma_m: float = 0.02  # plus 1 % of the range
+    wheel_sigma2_m: float = 1e-4  # variance per metre of one wheel's travel (slip)
+    gyro_sigma_rad: float = 0.002  # per sonar tick
+    scale_sigma0: float = 0.05  # prior on each wheel's scale factor
+    scale_walk2_per_m: float = 1e-6  # the scales' random walk, per metre driven
+    max_incidence_rad: float = math.radians(65.0)
+
+
+class SonarEKF:
+    """Pose and wheel-scale EKF; predict from encoder (and gyro) increments, correct
+    with the eight sonar ranges. Plain numpy on 5 x 5 matrices, 50 times a second.
+
+    Args:
+        pose: Initial ``(x, y, theta)`` (the known start).
+        sonar_mounts: ``(8, 3)`` sonar ``x, y, heading`` in the robot frame [m, rad].
+        walls_xyxy_m: ``(B, 4)`` wall rectangles of the map.
+        track_m: Wheel base the odometry assumes [m].
+        max_range_m: The sonars' range; a reading of -1 (nothing within it) is unused.
+        pose_sigma0: Initial ``(sx [m], sy [m], sth [rad])``.
+    """
+
+    def __init__(self, pose, sonar_mounts: np.ndarray, walls_xyxy_m: np.ndarray, track_m: float,
+                 max_range_m: float = 5.0, noise: EKFNoise = EKFNoise(), pose_sigma0=(0.01, 0.01, 0.01)):
+        self.mu = np.array([pose[0], pose[1], pose[2], 1.0, 1.0], float)
+        self.P = np.diag([pose_sigma0[0] ** 2, pose_sigma0[1] ** 2, pose_sigma0[2] ** 2, noise.scale_sigma0**2, noise.scale_sigma0**2])
+        self.m = np.asarray(sonar_mounts, float)
+        self.walls = np.asarray(walls_xyxy_m, float).reshape(-1, 4)
+        self.b = float(track_m)
+        self.rmax = float(max_range_m)
+        self.n = noise
+        self._near = self.walls
+        self._near_at = None
+        self.lost_ticks = 0
+        self.used = 0
+        self.rejected = 0
+        self.relocalisations = 0
+        # the last few sweeps with the pose estimate they were taken at, for relocalising
+        self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return float(self.mu[0]), float(self.mu[1]), float(self.mu[2])
+
+    @property
+    def scales(self) -> tuple[float, float]:
+        return float(self.mu[3]), float(self.mu[4])
+
+    def predict(self, dl_m: float, dr_m: float, dth_gyro: float | None = None) -> None:
+        """Encoder travel of each wheel since the last call, as the odometry reads it
+        (nominal radius) [m]; with ``dth_gyro`` [rad] the rotation comes from the gyro."""
+        x, y, th, kl, kr = self.mu
+        dl, dr = kl * dl_m, kr * dr_m
+        ds = 0.5 * (dl + dr)
+        if dth_gyro is None:
+            dth = (dr - dl) / self.b
+            dth_dkl, dth_dkr = -dl_m / self.b, dr_m / self.b
+            dth_ddl, dth_ddr = -kl / self.b, kr / self.b
+        else:
+            dth = float(dth_gyro)
+            dth_dkl = dth_dkr = dth_ddl = dth_ddr = 0.0
+        mid = th + 0.5 * dth
+        c, s = math.cos(mid), math.sin(mid)
+        self.mu[0] = x + ds * c
+        self.mu[1] = y + ds * s
+        self.mu[2] = th + dth
+        F = np.eye(5)
+        F[0, 2], F[1, 2] = -ds * s, ds * c
+
+        def col(dds, ddth):
+            return (dds * c - ds * s * 0.5 * ddth, dds * s + ds * c * 0.5 * ddth, ddth)
+
+        F[0:3, 3] = col(0.5 * dl_m, dth_dkl)
+        F[0:3, 4] = col(0.5 * dr_m, dth_dkr)
+        G = np.zeros((5, 2))
+        G[0:3, 0] = col(0.5 * kl, dth_ddl)
+        G[0:3, 1] = col(0.5 * kr, dth_ddr)
+        q = self.n.wheel_sigma2_m
+        Q = G @ np.diag([q * abs(dl_m) + 1e-12, q * abs(dr_m) + 1e-12]) @ G.T
+        if dth_gyro is not None:
+            Q[2, 2] += self.n.gyro_sigma_rad**2
+        walk = self.n.scale_walk2_per_m * abs(ds)
+        Q[3, 3] += walk
+        Q[4, 4] += walk
+        self.P = F @ self.P @ F.T + Q
+
+    def expected(self, mu: np.ndarray | None = None):
+        """Predicted ranges ``(8,)``, faces, and the ``(8, 3)`` Jacobian on the pose."""
+        x, y, th = (self.mu if mu is None else mu)[:3]
+        c, s = math.cos(th), math.sin(th)
+        mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
+        px, py = x + c * mx - s * my, y + s * mx + c * my
+        phi = th + ma
+        boxes = self._boxes_near(x, y)
+        r, face = cast_rays(np.column_stack([px, py]), phi, boxes, self.rmax)
+        cphi, sphi = np.cos(phi), np.sin(phi)
+        dpx, dpy = -s * mx - c * my, c * mx - s * my  # d(origin)/d(theta)
+        H = np.zeros((len(r), 3))
+        rf = np.where(np.isfinite(r), r, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fx, fy = face == 0, face == 1
+            # x-face: r = (X - px) / cos(phi); y-face: r = (Y - py) / sin(phi)
+            H[fx, 0] = -1.0 / cphi[fx]
+            H[fx, 2] = -dpx[fx] / cphi[fx] + rf[fx] * sphi[fx] / cphi[fx]
+            H[fy, 1] = -1.0 / sphi[fy]
+            H[fy, 2] = -dpy[fy] / sphi[fy] - rf[fy] * cphi[fy] / sphi[fy]
+        incidence = np.where(fx, np.arccos(np.clip(np.abs(cphi), 0, 1)), np.arccos(np.clip(np.abs(sphi), 0, 1)))
+        return r, face, H, incidence
+
+    def _boxes_near(self, x: float, y: float) -> np.ndarray:
+        # only walls within sonar range (plus a metre of travel) can be hit: refilter the
+        # map's rectangles when the robot has moved half a metre
+        if self._near_at is None or math.hypot(x - self._near_at[0], y - self._near_at[1]) > 0.5:
+            w, reach = self.walls, self.rmax + 1.0
+            dx = np.maximum(np.maximum(w[:, 0] - x, x - w[:, 2]), 0.0)
+            dy = np.maximum(np.maximum(w[:, 1] - y, y - w[:, 3]), 0.0)
+            self._near = w[dx * dx + dy * dy <= reach * reach]
+            self._near_at = (x, y)
+        return self._near
+
+    def update(self, ranges_m: np.ndarray) -> int:
+        """Correct with one sonar sweep ``(8,)`` [m] (-1: no echo). Returns how many
+        readings were used."""
+        z = np.asarray(ranges_m, float)
+        r, face, Hp, inc = self.expected()
+        ok = (z > 0.0) & np.isfinite(r) & (r > 0.0) & (inc < self.n.max_incidence_rad)
+        n_expect = int(ok.sum())
+        if n_expect == 0:
+            return 0
+        H = np.zeros((len(z), 5))
+        H[:, :3] = Hp
+        sig = self.n.sonar_sigma_m + 0.01 * np.where(np.isfinite(r), r, 0.0)
+        R = sig * sig
+        nu = z - np.where(np.isfinite(r), r, 0.0)
+        Sd = np.einsum("ij,jk,ik->i", H, self.P, H) + R
+        ok &= nu * nu <= GATE_CHI2 * Sd
+        idx = np.flatnonzero(ok)
+        self.used += len(idx)
+        self.rejected += n_expect - len(idx)
+        self._sweeps.append((self.pose, z.copy()))
+        del self._sweeps[:-RELOC_SWEEPS]
+        if len(idx) == 0 or len(idx) * 2 < n_expect:
+            self.lost_ticks += 1
+            if self.lost_ticks >= LOST_TICKS and self.relocalise():
+                return 0
+            if len(idx) == 0:
+                return 0
+        else:
+            self.lost_ticks = 0
+        Hk = H[idx]
+        S = Hk @ self.P @ Hk.T + np.diag(R[idx])
+        K = np.linalg.solve(S, Hk @ self.P).T
+        self.mu = self.mu + K @ nu[idx]
+        self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
+        IKH = np.eye(5) - K @ Hk
+        self.P = IKH @ self.P @ IKH.T + K @ np.diag(R[idx]) @ K.T
+        return len(idx)
+
+    def sweep_cost(self, poses: np.ndarray) -> np.ndarray:
+        """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
+        now at each of ``poses (C, 3)``: each past sweep is placed by the odometry's
+        motion since it (dead reckoning is right over 0.1 s even when the pose is not)."""
+        cur = self.pose
+        c0, s0 = math.cos(cur[2]), math.sin(cur[2])
+        rel = []
+        for (px, py, pth), _ in self._sweeps:
+            dx, dy = px - cur[0], py - cur[1]
+            rel.append((c0 * dx + s0 * dy, -s0 * dx + c0 * dy, pth - cur[2]))
+        rel = np.asarray(rel)  # (K, 3) past poses in the current robot frame
+        Z = np.stack([z for _, z in self._sweeps])  # (K, 8)
+        cost = np.empty(len(poses))
+        trunc = RELOC_TRUNCATE_M**2
+        boxes = self._boxes_near(cur[0], cur[1])
+        for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
+            P = poses[a:a + 256]
+            c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
+            bx = P[:, 0:1] + c * rel[None, :, 0] - s * rel[None, :, 1]  # (C, K) past robot poses
+            by = P[:, 1:2] + s * rel[None, :, 0] + c * rel[None, :, 1]
+            bth = P[:, 2:3] + rel[None, :, 2]
+            cb, sb = np.cos(bth)[..., None], np.sin(bth)[..., None]
+            mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
+            ox = bx[..., None] + cb * mx - sb * my  # (C, K, 8)
+            oy = by[..., None] + sb * mx + cb * my
+            r, _ = cast_rays(np.column_stack([ox.ravel(), oy.ravel()]), (bth[..., None] + ma).ravel(), boxes, self.rmax)
+            r = r.reshape(ox.shape)
+            zz = np.broadcast_to(Z[None], r.shape)
+            seen, echo = np.isfinite(r), zz > 0.0
+            res = np.where(seen & echo, np.minimum((zz - np.where(seen, r, 0.0)) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
+            cost[a:a + 256] = res.sum(axis=(1, 2))
+        return cost
+
+    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6) -> bool:
+        """Search poses within ``reach`` of the estimate for the one that best explains
+        the last sweeps (a coarse grid, then a fine one around its best); move there if
+        it is much better than where the filter is. Returns whether it moved."""
+        if len(self._sweeps) < RELOC_SWEEPS:
+            return False
+        here = np.array(self.pose)
+        best = here
+        for step, half in ((0.1, reach_m), (0.025, 0.1)):
+            n = int(round(half / step))
+            g = np.arange(-n, n + 1) * step
+            gt = np.arange(-n, n + 1) * step * (reach_rad / reach_m if half == reach_m else 1.0)
+            DX, DY, DT = np.meshgrid(g, g, gt, indexing="ij")
+            cand = best + np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
+            best = cand[int(np.argmin(self.sweep_cost(cand)))]
+        c_best, c_here = self.sweep_cost(np.stack([best, here]))
+        self.lost_ticks = 0
+        n_rays = sum(int((z > 0).sum()) for _, z in self._sweeps)
+        # worth moving only if the match is good in absolute terms and clearly better
+        if c_best > 0.25 * c_here or c_best > n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2:
+            self.P[0, 0] += 0.05**2  # no better place: widen a little and keep tracking
+            self.P[1, 1] += 0.05**2
+            self.P[2, 2] += 0.05**2
+            return False
+        self.mu[:3] = best
+        self.P[:3, :3] = np.diag([0.03**2, 0.03**2, 0.03**2])
+        self.P[:3, 3:] = 0.0
+        self.P[3:, :3] = 0.0
+        self.relocalisations += 1
+        self._sweeps.clear()
+        return True

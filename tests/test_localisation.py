@@ -1,0 +1,109 @@
+"""The sonar EKF: ray casting by hand, its Jacobian by finite differences, learning a
+wrong wheel radius, and finding itself again after a kidnap."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gaplan_mj.control import TRACK_M
+from gaplan_mj.localisation import SonarEKF, cast_rays
+
+# a 4 m x 2 m room with 0.1 m thick walls, and a pillar
+ROOM = np.array([
+    [-0.1, -0.1, 4.1, 0.0], [-0.1, 2.0, 4.1, 2.1], [-0.1, 0.0, 0.0, 2.0], [4.0, 0.0, 4.1, 2.0],
+    [2.0, 1.4, 2.2, 2.0],
+])
+MOUNTS = np.array([[0.07, 0.10, math.pi / 2], [0.125, 0.075, math.radians(41)], [0.144, 0.03, math.radians(15)],
+                   [0.144, -0.03, math.radians(-15)], [0.12, -0.075, math.radians(-41)], [0.07, -0.10, -math.pi / 2],
+                   [-0.146, -0.058, math.radians(-145)], [-0.146, 0.058, math.radians(145)]])
+
+
+def sweep(pose, walls=ROOM, rmax=5.0):
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    o = np.column_stack([x + c * MOUNTS[:, 0] - s * MOUNTS[:, 1], y + s * MOUNTS[:, 0] + c * MOUNTS[:, 1]])
+    r, _ = cast_rays(o, th + MOUNTS[:, 2], walls, rmax)
+    return np.where(np.isfinite(r), r, -1.0)
+
+
+def test_rays_by_hand():
+    o = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [3.0, 1.0]])
+    a = np.array([0.0, math.pi / 2, math.pi, math.radians(30), -math.pi / 2, math.pi / 2])
+    r, face = cast_rays(o, a, ROOM, 5.0)
+    # east wall at x = 4, north at y = 2, west at x = 0; at 30 deg the pillar's west face
+    # x = 2 (met at y = 1.577, inside its 1.4..2.0); south at y = 0; from (3, 1) straight
+    # up: the north wall (the pillar is at x 2..2.2)
+    assert r == pytest.approx([3.0, 1.0, 1.0, 1.0 / math.cos(math.radians(30)), 1.0, 1.0])
+    assert face.tolist() == [0, 1, 0, 0, 1, 1]
+    r, face = cast_rays(np.array([[2.1, 1.0]]), np.array([math.pi / 2]), ROOM, 5.0)
+    assert r[0] == pytest.approx(0.4) and face[0] == 1  # the pillar's underside
+    r, face = cast_rays(np.array([[1.0, 1.0]]), np.array([0.0]), ROOM, 2.5)
+    assert r[0] == math.inf and face[0] == -1  # beyond range: no echo
+
+
+def test_jacobian_matches_finite_differences():
+    ekf = SonarEKF((1.3, 0.8, 0.4), MOUNTS, ROOM, TRACK_M)
+    r, face, H, inc = ekf.expected()
+    h = 1e-6
+    for j in range(3):
+        mu = ekf.mu.copy()
+        mu[j] += h
+        rp = ekf.expected(mu)[0]
+        mu[j] -= 2 * h
+        rm = ekf.expected(mu)[0]
+        ok = np.isfinite(r) & np.isfinite(rp) & np.isfinite(rm)
+        assert ok.sum() >= 6
+        assert H[ok, j] == pytest.approx((rp - rm)[ok] / (2 * h), rel=1e-5, abs=1e-6)
+
+
+def drive(ekf, true_pose, left_scale, steps, v=0.3, w=0.0, dt=0.02):
+    """Drive the truth with a left wheel ``left_scale`` larger than the filter assumes."""
+    x, y, th = true_pose
+    for _ in range(steps):
+        dr = (v + 0.5 * w * TRACK_M) * dt
+        dl = (v - 0.5 * w * TRACK_M) * dt
+        # the encoders report the nominal radius: the true left travel is larger
+        tl = dl * left_scale
+        ds, dth = 0.5 * (tl + dr), (dr - tl) / TRACK_M
+        x, y, th = x + ds * math.cos(th + 0.5 * dth), y + ds * math.sin(th + 0.5 * dth), th + dth
+        ekf.predict(dl, dr)
+        ekf.update(sweep((x, y, th)))
+    return x, y, th
+
+
+def test_learns_a_wrong_wheel_radius_and_keeps_the_pose():
+    ekf = SonarEKF((0.5, 1.0, 0.0), MOUNTS, ROOM, TRACK_M)
+    truth = drive(ekf, (0.5, 1.0, 0.0), 1.05, 150, v=0.2, w=0.1)  # 6 m of arcs and turning
+    truth = drive(ekf, truth, 1.05, 100, v=0.2, w=-0.25)
+    assert ekf.scales[0] == pytest.approx(1.05, abs=0.01)
+    assert ekf.scales[1] == pytest.approx(1.0, abs=0.01)
+    assert math.hypot(ekf.pose[0] - truth[0], ekf.pose[1] - truth[1]) < 0.02
+    # dead reckoning alone, with the same encoder readings, is off by decimetres
+    dr = SonarEKF((0.5, 1.0, 0.0), MOUNTS, np.zeros((0, 4)), TRACK_M)
+    t2 = drive(dr, (0.5, 1.0, 0.0), 1.05, 150, v=0.2, w=0.1)
+    t2 = drive(dr, t2, 1.05, 100, v=0.2, w=-0.25)
+    assert math.hypot(dr.pose[0] - t2[0], dr.pose[1] - t2[1]) > 0.1
+
+
+def test_finds_itself_after_a_kidnap():
+    truth = (1.2, 0.9, 0.3)
+    ekf = SonarEKF((truth[0] + 0.35, truth[1] - 0.25, truth[2] + 0.3), MOUNTS, ROOM, TRACK_M)
+    for _ in range(12):  # standing still: every sweep disagrees with where it thinks it is
+        ekf.predict(0.0, 0.0)
+        ekf.update(sweep(truth))
+    assert ekf.relocalisations >= 1
+    assert ekf.pose[0] == pytest.approx(truth[0], abs=0.03)
+    assert ekf.pose[1] == pytest.approx(truth[1], abs=0.03)
+    assert ekf.pose[2] == pytest.approx(truth[2], abs=0.03)
+
+
+def test_outliers_are_gated():
+    truth = (1.2, 0.9, 0.3)
+    ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
+    z = sweep(truth)
+    z[2] = 0.3  # something unmapped in front of one sonar
+    ekf.predict(0.0, 0.0)
+    used = ekf.update(z)
+    assert used <= 7 and ekf.rejected >= 1
+    assert math.hypot(ekf.pose[0] - truth[0], ekf.pose[1] - truth[1]) < 0.005
