@@ -1,10 +1,14 @@
-"""Which faults the robot survives: s1-s3 under `pid`, each fault alone, with heading from
-the wheel encoders (ARIA's odometry) and from the gyro (`controller.heading_source`).
+"""Which faults the robot survives, at which magnitude: s1-s3 under `pid`, each fault alone,
+with the defaults (sonar localisation against the map, sonar guard, GA replanning) and
+with dead reckoning alone (`controller.localisation: none`).
 
-    python scripts/bench_faults.py [--out docs/results/bench_faults.json]
+    python scripts/bench_faults.py [--out docs/results/bench_faults.json] [--quick]
 
-Magnitudes of the robustness issue: odometry error 0.0075 (MobileSim), left wheel radius
-+-5 %, floor friction 0.3, a 2 N s shove at 5 s, sonar noise 0.02 m.
+The first magnitude of each fault is the robustness issue's (MobileSim's odometry error
+0.0075, left wheel radius +-5 %, floor friction 0.3, a 2 N s shove at 5 s, sonar noise
+0.02 m); the others are beyond it, to show where the margin ends. Prints a Markdown table
+(one cell per fault and configuration: how many of s1-s3 reached the goal, and how many
+runs touched a wall).
 """
 
 from __future__ import annotations
@@ -13,44 +17,58 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from gaplan_mj.config import load_scenario
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
-from gaplan_mj.sim import simulate
+from gaplan_mj.run import plan_and_drive
 
 ROOT = Path(__file__).resolve().parents[1]
-FAULTS = {
-    "none": [],
-    "floor_friction_0.3": ["faults.floor_friction=0.3"],
-    "sonar_noise_0.02": ["faults.sonar_noise_m=0.02"],
-    "odometry_error_0.0075": ["faults.odometry_error=0.0075"],
-    "wheel_radius_+5%": ["faults.wheel_radius_error=0.05"],
-    "wheel_radius_-5%": ["faults.wheel_radius_error=-0.05"],
-    "push_2Ns": ["faults.push={time_s: 5.0, impulse_Ns: [0.0, 2.0]}"],
+
+
+def shove(ns: float) -> str:
+    return f"faults.push={{time_s: 5.0, impulse_Ns: [0.0, {ns}]}}"
+
+
+FAULTS: dict[str, list[tuple[str, str]]] = {
+    "none": [("-", "")],
+    "odometry error (per m, per rad)": [(m, f"faults.odometry_error={m}") for m in ("0.0075", "0.02", "0.05")],
+    "left wheel radius": [(f"{p:+d} %", f"faults.wheel_radius_error={p / 100}") for p in (5, -5, 10, -10, 20, -20)],
+    "floor friction": [(m, f"faults.floor_friction={m}") for m in ("0.3", "0.1", "0.05")],
+    "shove at 5 s, sideways (N s)": [(f"{ns:+g}", shove(ns)) for ns in (2.0, -2.0, 4.0, -4.0, 6.0, -6.0)],
+    "sonar noise (m)": [(m, f"faults.sonar_noise_m={m}") for m in ("0.02", "0.05", "0.1")],
 }
+CONFIGS = {"sonar": [], "none": ["controller.localisation=none"]}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--quick", action="store_true", help="the issue's magnitudes only")
     args = ap.parse_args()
-    res = {}
-    for heading in ("encoders", "gyro"):
-      for fault, over in FAULTS.items():
-        for name in ("s1", "s2", "s3"):
-            scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", [*over, f"controller.heading_source={heading}"])
-            pb = build_problem(scn)
-            rng = np.random.default_rng(scn.planner.seed)
-            pr = plan(pb, scn.planner, rng, keep_population=False)
-            r = simulate(scn, pb.cspace, pr.path_xy_m, pb.goal_xy_m, rng=rng)
-            res.setdefault(heading, {}).setdefault(fault, {})[name] = {
-                "status": r.status, "collisions": r.collisions, "final_distance_m": r.final_distance_m,
-                "odometry_drift_m": r.odometry_drift_m, "max_crosstrack_m": r.max_crosstrack_m}
-            print(heading, fault, name, r.status, f"{r.final_distance_m:.3f} m off", f"{r.collisions} collisions", flush=True)
+    res: dict = {}
+    rows = []
+    for fault, levels in FAULTS.items():
+        for level, over in (levels[:2] if args.quick and fault == "left wheel radius" else levels[:1] if args.quick else levels):
+            cells = []
+            for cfg, extra in CONFIGS.items():
+                reached = touched = 0
+                for name in ("s1", "s2", "s3"):
+                    scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", [o for o in (over, *extra) if o])
+                    _, _, r = plan_and_drive(scn)
+                    res.setdefault(f"{fault} {level}", {}).setdefault(cfg, {})[name] = {
+                        "status": r.status, "collisions": r.collisions, "final_distance_m": round(r.final_distance_m, 4),
+                        "max_crosstrack_m": round(r.max_crosstrack_m, 4), "max_pose_error_m": round(r.max_pose_error_m, 4),
+                        "odometry_drift_m": round(r.odometry_drift_m, 4), "replans": len(r.replans),
+                        "guard_stops": r.guard_stops, "reach_time_s": r.reach_time_s, "min_time_s": round(r.min_time_s, 3),
+                        "wheel_scales": None if r.wheel_scales is None else [round(k, 4) for k in r.wheel_scales]}
+                    reached += r.status == "reached"
+                    touched += r.collisions > 0
+                    print(f"{fault} {level} [{cfg}] {name}: {r.status}, {r.collisions} collisions, "
+                          f"{len(r.replans)} replans, pose error max {r.max_pose_error_m:.3f} m", flush=True)
+                cells.append(f"{reached}/3" + (f", {touched} hit a wall" if touched else ""))
+            rows.append(f"| {fault} | {level} | {cells[0]} | {cells[1]} |")
+    print("\n| fault | magnitude | defaults (sonar localisation) | dead reckoning alone |\n| --- | --- | --- | --- |")
+    print("\n".join(rows))
     if args.out:
-        args.out.write_text(json.dumps(res, indent=1))
+        args.out.write_text(json.dumps(res, indent=1) + "\n")
 
 
 if __name__ == "__main__":

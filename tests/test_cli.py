@@ -193,3 +193,32 @@ def test_same_seed_same_run_different_seed_different_plan(tmp_path):
     assert a["plan"]["waypoints_world"] != c["plan"]["waypoints_world"]
     res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "compare", str(ra), str(rb)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout[-500:] + res.stderr[-500:]
+
+
+def test_ctrl_c_while_planning_keeps_the_generations_so_far(tmp_path):
+    import signal
+    import time
+
+    # a GA that would run for minutes: big population, many generations, no early stop
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(SCENARIOS / "s2.yaml"), "--quiet",
+                             "--set", "planner.population=600", "--set", "planner.max_generations=20000",
+                             "--set", "planner.min_generations=20000", "--no-pictures",
+                             "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not (tmp_path / "out.rrd").exists() and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["status"] == "interrupted" and doc["sim"] is None
+    plan = doc["plan"]
+    assert plan["interrupted"] and 0 < plan["generations"] < 20000
+    assert len(plan["history"]["best"]) == len(plan["history"]["generation"])
+    assert all(b <= m for b, m in zip(plan["history"]["best"], plan["history"]["mean"]))
+    res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(tmp_path / "out.rrd")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    printed = subprocess.run([sys.executable, "-m", "rerun", "rrd", "print", str(tmp_path / "out.rrd")], capture_output=True, text=True)
+    assert "plots/fitness/best" in printed.stdout + printed.stderr

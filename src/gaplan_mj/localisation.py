@@ -203,16 +203,17 @@ class SonarEKF:
         readings were used."""
         z = np.asarray(ranges_m, float)
         r, face, Hp, inc = self.expected()
-        ok = (z > 0.0) & np.isfinite(r) & (r > 0.0) & (inc < self.n.max_incidence_rad)
+        seen = np.isfinite(r)
+        ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
         n_expect = int(ok.sum())
         if n_expect == 0:
             return 0
-        H = np.zeros((len(z), 5))
-        H[:, :3] = Hp
-        sig = self.n.sonar_sigma_m + 0.01 * np.where(np.isfinite(r), r, 0.0)
+        rf = np.where(seen, r, 0.0)
+        sig = self.n.sonar_sigma_m + 0.01 * rf
         R = sig * sig
-        nu = z - np.where(np.isfinite(r), r, 0.0)
-        Sd = np.einsum("ij,jk,ik->i", H, self.P, H) + R
+        nu = z - rf
+        # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
+        Sd = np.einsum("ij,jk,ik->i", Hp, self.P[:3, :3], Hp) + R
         ok &= nu * nu <= GATE_CHI2 * Sd
         idx = np.flatnonzero(ok)
         self.used += len(idx)
@@ -227,13 +228,14 @@ class SonarEKF:
                 return 0
         else:
             self.lost_ticks = 0
-        Hk = H[idx]
-        S = Hk @ self.P @ Hk.T + np.diag(R[idx])
-        K = np.linalg.solve(S, Hk @ self.P).T
+        Hk = Hp[idx]
+        PHt = self.P[:, :3] @ Hk.T  # (5, k)
+        S = Hk @ PHt[:3] + np.diag(R[idx])
+        K = np.linalg.solve(S, PHt.T).T  # S is symmetric
         self.mu = self.mu + K @ nu[idx]
         self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
-        IKH = np.eye(5) - K @ Hk
-        self.P = IKH @ self.P @ IKH.T + K @ np.diag(R[idx]) @ K.T
+        P = self.P - K @ PHt.T
+        self.P = 0.5 * (P + P.T)
         return len(idx)
 
     def sweep_cost(self, poses: np.ndarray) -> np.ndarray:

@@ -192,6 +192,15 @@ class Recorder:
             z = np.full((len(plan.path_xy_m), 1), 0.005)
             rec.log("world/path", rr.LineStrips3D([np.hstack([plan.path_xy_m, z])], colors=[30, 90, 220], radii=0.01), static=True)
 
+    def log_partial_plan(self, generations, best_cells, mean_cells, best_xy_m) -> None:
+        """What an interrupted GA got to: its convergence so far and its best path."""
+        rec = self.rec
+        g = [rr.TimeColumn("generation", sequence=generations)]
+        for key, v in (("best", best_cells), ("mean", mean_cells)):
+            rr.send_columns(f"plots/fitness/{key}", indexes=g, columns=rr.Scalars.columns(scalars=np.minimum(v, 1e7)), recording=rec)
+        rec.log("top/plan/best", rr.LineStrips2D([self.px(best_xy_m)], colors=[240, 140, 20], radii=1.2,
+                                                 labels=["best when interrupted"]), static=True)
+
     # ------------------------------------------------------------ simulation
 
     def log_sim(self, log, sonar_poses) -> None:

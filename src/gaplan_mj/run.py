@@ -111,6 +111,7 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         "versions": _versions(),
     }
     pr = sim = None
+    seen: list[tuple[int, float, float, np.ndarray]] = []
     files: list[Path] = []
     status = "interrupted"
     try:
@@ -121,6 +122,10 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
             bar.update(max(0, g - last[0]))
             last[0] = g
             bar.set_postfix(best=f"{F.min() / grid.resolution_m:.1f}", refresh=False)
+            # what Ctrl-C in the middle of planning leaves in the recording and summary
+            row = (g, float(F.min()) / grid.resolution_m, float(np.mean(np.minimum(F, 1e9))) / grid.resolution_m,
+                   X[int(np.argmin(F))].copy())
+            seen.append(row)  # one append: a Ctrl-C cannot leave it half done
 
         try:
             pr = plan(problem, scn.planner, rng, keep_population=rec is not None or opts.pictures, on_generation=on_gen)
@@ -172,6 +177,8 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
                     raise KeyboardInterrupt
     except KeyboardInterrupt:
         status = "interrupted"
+        if pr is None and seen:
+            _interrupted_plan(summary, rec, problem, scn, seen)
     finally:
         summary["status"] = status
         summary["wall_time_s"] = round(time.perf_counter() - t_start, 4)
@@ -186,6 +193,22 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         write_json_atomic(opts.summary, summary)
         files.append(opts.summary)
     return RunOutcome(status, EXIT[status], summary, pr, sim, problem, files)
+
+
+def _interrupted_plan(summary: dict, rec, problem: PlanningProblem, scn: Scenario, seen: list) -> None:
+    """Planning was interrupted: keep the generations seen so far (fitness in cells, not
+    validated: the best of an unfinished run may still collide)."""
+    gens = [r[0] for r in seen]
+    best = [round(r[1], 4) for r in seen]
+    mean = [round(r[2], 4) for r in seen]
+    summary["plan"] = {
+        "feasible": None, "interrupted": True, "generations": gens[-1], "best_fitness_so_far": best[-1],
+        "history": {"generation": gens, "best": best, "mean": mean},
+    }
+    if rec is not None:
+        x = seen[-1][3]
+        best_xy = _sampler(problem, len(x) // 2, scn.planner.degree)(x[None])[0]
+        rec.log_partial_plan(np.asarray(gens), np.asarray(best), np.asarray(mean), best_xy)
 
 
 def plan_and_drive(scn: Scenario, problem: PlanningProblem | None = None):
