@@ -1,5 +1,6 @@
 """Tracking figures (MuJoCo issue): s1-s3 under `pid` and `p_leader`, the 30 m depot
-errand, simulation speed against the model's bare stepping rate.
+errand, simulation speed against the model's bare stepping rate; `pid` with the sonar
+localisation (the default) and with dead reckoning alone, side by side.
 
     python scripts/bench_sim.py [--out runs/bench_sim.json]
 
@@ -36,6 +37,7 @@ def drive(name, overrides=()):
             "bound_s": 1.3 * r.min_time_s + 2.0, "time_ratio": (r.reach_time_s or np.nan) / r.min_time_s,
             "collisions": r.collisions, "max_crosstrack_m": r.max_crosstrack_m, "rms_crosstrack_m": r.rms_crosstrack_m,
             "final_distance_m": r.final_distance_m, "odometry_drift_m": r.odometry_drift_m, "min_clearance_m": r.min_clearance_m,
+            "max_pose_error_m": r.max_pose_error_m, "pose_error_m": r.pose_error_m,
             "sim_time_s": r.sim_time_s, "loop_wall_s": r.wall_time_s, "realtime_factor": r.realtime_factor,
             "realtime_factor_with_scene_build": r.sim_time_s / wall, "path_length_m": pr.length_m}, pb
 
@@ -61,15 +63,18 @@ def main():
     ap.add_argument("--out", type=Path)
     ap.add_argument("--skip-p-leader", action="store_true")
     args = ap.parse_args()
-    res = {"pid": {}, "p_leader": {}, "bare_steps_per_s": {}}
+    res = {"pid": {}, "pid_dead_reckoning": {}, "p_leader": {}, "bare_steps_per_s": {}}
     for name in ("s1", "s2", "s3"):
         res["pid"][name], pb = drive(name)
         print("pid", name, json.dumps(res["pid"][name]), flush=True)
+        res["pid_dead_reckoning"][name], _ = drive(name, ["controller.localisation=none"])
+        print("pid, dead reckoning", name, json.dumps(res["pid_dead_reckoning"][name]), flush=True)
         if not args.skip_p_leader:
             res["p_leader"][name], _ = drive(name, ["controller.type=p_leader", "sim.max_time=900"])
             print("p_leader", name, json.dumps(res["p_leader"][name]), flush=True)
         res["bare_steps_per_s"][name] = bare_rate(pb)
     res["depot_30m"], pb = drive("depot_30m")
+    res["depot_30m_dead_reckoning"], _ = drive("depot_30m", ["controller.localisation=none"])
     res["bare_steps_per_s"]["depot_30m"] = bare_rate(pb)
     print("depot_30m", json.dumps(res["depot_30m"]))
     print("bare", json.dumps(res["bare_steps_per_s"]))

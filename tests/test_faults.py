@@ -56,6 +56,8 @@ def test_thrown_off_the_path_it_replans_and_reaches():
     assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
     t, path = r.replans[0]
     assert t > 5.0 and np.linalg.norm(path[-1] - r.log.true_pose[-1, :2]) < 0.06  # planned to the goal
+    again = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])  # the same seed, the same run
+    assert again.events == r.events and np.array_equal(again.log.true_pose, r.log.true_pose)
 
 
 def test_odometry_scale_error_by_hand():

@@ -14,9 +14,11 @@ import numpy as np  # noqa: E402
 from .maps import FREE, OCCUPIED  # noqa: E402
 
 
-def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driven_xy=None, title: str = "") -> None:
+def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driven_xy=None, title: str = "",
+             replans=()) -> None:
     """Map, the final population ghosted, the best control polygon, the smoothed path,
-    the driven trajectory if any, start and goal. Axes in metres."""
+    any paths replanned mid-run ``[(t_s, (K, 2)), ...]``, the driven trajectory if any,
+    start and goal. Axes in metres."""
     occ = grid.occupancy
     img = np.full(occ.shape, 0.75)
     img[occ == FREE] = 1.0
@@ -32,6 +34,8 @@ def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driv
         poly = np.vstack([plan.path_xy_m[0], plan.waypoints_xy_m, plan.path_xy_m[-1]])
         ax.plot(poly[:, 0], poly[:, 1], "--", color="#c03cc8", lw=0.8, marker="o", ms=2.5, label="control polygon (best)")
         ax.plot(plan.path_xy_m[:, 0], plan.path_xy_m[:, 1], color="#1e5adc", lw=1.8, label="B-spline path")
+    for k, (t_s, p) in enumerate(replans):
+        ax.plot(p[:, 0], p[:, 1], color="#f07814", lw=1.4, label=f"replanned at {t_s:.1f} s" if k < 3 else None)
     if driven_xy is not None and len(driven_xy):
         ax.plot(driven_xy[:, 0], driven_xy[:, 1], color="#dc2828", lw=0.9, label="driven (MuJoCo)")
     ax.plot(*start_xy, "o", color="#28aa3c", ms=7, label="start")

@@ -105,7 +105,8 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         "goal": {"cell": np.round(problem.goal_cell, 3).tolist(), "world": np.round(problem.goal_xy_m, 4).tolist()},
         "robot": {"radius_m": problem.radius_m, "margin_m": scn.robot.margin},
         "planner": {"preset": scn.planner.preset},
-        "controller": {"type": scn.controller.type, "pose_source": scn.controller.pose_source},
+        "controller": {"type": scn.controller.type, "pose_source": scn.controller.pose_source,
+                       "heading_source": scn.controller.heading_source, "localisation": scn.controller.localisation},
         "plan": None, "sim": None,
         "rrd": str(opts.rrd) if opts.rrd is not None else None,
         "versions": _versions(),
@@ -252,7 +253,8 @@ def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: P
         pop = _sampler(problem, X.shape[1] // 2, pr.degree)(X)
     driven = sim.log.true_pose[:, :2] if sim is not None and sim.log is not None else None
     title = f"{scn.name}: length {pr.length_m:.2f} m, fitness {pr.fitness:.1f} cells, {pr.generations} generations, {pr.evaluations} evaluations"
-    plan_png(p1, problem.grid, pr, problem.start_xy_m, problem.goal_xy_m, pop, driven, title)
+    plan_png(p1, problem.grid, pr, problem.start_xy_m, problem.goal_xy_m, pop, driven, title,
+             replans=sim.replans if sim is not None else ())
     convergence_png(p2, pr.history, f"{scn.name} ({scn.planner.preset} preset, seed {scn.planner.seed})")
     return [p1, p2]
 

@@ -201,7 +201,7 @@ def simulate(
     mx_s, my_s = mounts[:, 0].tolist(), mounts[:, 1].tolist()
     cos_s, sin_s = np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()
     ekf = None
-    if c.localisation == "sonar":
+    if c.localisation == "sonar" and c.pose_source != "truth":
         from .localisation import SonarEKF
 
         ekf = SonarEKF((start[0], start[1], yaw0), mounts, scene.walls_xyxy_m, TRACK_M, max_range_m=sonar_cutoff)
@@ -307,7 +307,7 @@ def simulate(
                 if sonar_sigma > 0:
                     hit = sonar >= 0
                     sonar[hit] = np.clip(sonar[hit] + rng.normal(0.0, sonar_sigma, int(hit.sum())), 0.0, sonar_cutoff)
-                if ekf is not None and not use_truth:
+                if ekf is not None:
                     ekf.predict(odom.left_m - ekf_l, odom.right_m - ekf_r, gyro_acc if use_gyro else None)
                     ekf_l, ekf_r = odom.left_m, odom.right_m
                     ekf.update(sonar)
