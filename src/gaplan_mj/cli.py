@@ -53,6 +53,11 @@ def _table(out) -> str:
             ("crosstrack max / RMS", f"{sm['max_crosstrack_m']:.4f} / {sm['rms_crosstrack_m']:.4f} m"),
             ("collisions", str(sm["collisions"])),
             ("final distance to goal", f"{sm['final_distance_m']:.3f} m   (odometry drift {sm['odometry_drift_m']:.3f} m)"),
+            ("pose error max / final", f"{sm['max_pose_error_m']:.4f} / {sm['pose_error_m']:.4f} m"
+             + (f"   (sonar EKF, wheel scales {sm['localisation']['wheel_scales'][0]:.3f} / {sm['localisation']['wheel_scales'][1]:.3f})"
+                if sm.get("localisation") else "")),
+            *([("replans", f"{sm['replans']} (at {', '.join(f'{t:.2f}' for t in sm['replan_times_s'])} s)")] if sm["replans"] else []),
+            *[("event", e) for e in sm["events"][:12]],
             ("simulation", f"{sm['sim_time_s']:.1f} s simulated in {sm['wall_time_s']:.2f} s ({sm['realtime_factor']:.0f}x real time)"),
         ]
     w = max(len(k) for k, _ in rows)
