@@ -43,6 +43,8 @@ CASES = {
     "truncated pgm": ("ROS:image: t.pgm\nresolution: 0.05\n", "cannot be read"),
     "movingai broken header": ("MAI:type octile\nheight 4\nwidth\nmap\n....\n", "is not a MovingAI header line"),
     "map too large for budget": ("NPY:", "over map.max_memory_mb = 50"),
+    "unknown localisation": (OK + "controller:\n  localisation: gps\n", "controller.localisation: Input should be 'sonar' or 'none'"),
+    "negative max_replans": (OK + "controller:\n  max_replans: -1\n", "controller.max_replans"),
 }
 
 
