@@ -128,6 +128,8 @@ def build_scene(
         g = spec.geom("left_wheel_collision")
         r = 0.05 * float(left_wheel_radius_scale)
         g.size = [r, 0.0125, r]
-        # lift the axle so both wheels still touch the floor: tilt stays negligible
+        # the axle stays where it is, so the body rolls towards the smaller wheel, as a
+        # real robot's would: 0.8 deg at +-5 %, 1.6-2.1 deg at +-10 %, when the side
+        # sonars (9 cm up) begin to see the floor at 2.3-3.5 m instead of the walls
     model = spec.compile()
     return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.blocked.sum()))
