@@ -116,3 +116,22 @@ def test_gyro_heading_survives_the_shove_that_encoders_do_not():
     assert enc.status != "reached"
     assert gyro.status == "reached" and gyro.collisions == 0
     assert run("s3", ["controller.heading_source=gyro"]).status == "reached"
+
+
+def test_spun_round_by_a_shove_it_stops_finds_itself_and_replans():
+    # -4 N s spins s1's robot by 2.1 rad, which no tracking filter follows
+    r = run("s1", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])
+    assert any(e.startswith("localisation: lost") for e in r.events)
+    found = next(e for e in r.events if "sweeps at rest place the robot" in e)
+    t = float(found.split("t = ")[1].split(" s")[0])
+    k = int(np.searchsorted(r.log.t_s, t, side="right"))  # the first sweep after it
+    assert np.hypot(*(r.log.est_pose[k, :2] - r.log.true_pose[k, :2])) < 0.03  # found where it truly was
+    assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
+
+
+def test_an_estimate_no_wheel_could_give_stops_the_robot():
+    # a -10 % wheel rolls the body 2 degrees; the side sonars see the floor, and the
+    # filter's wheel scales run away: it must stop, not drive on
+    r = run("s1", ["faults.wheel_radius_error=-0.1"])
+    assert any("left the physical range" in e for e in r.events)
+    assert r.status == "not_reached" and r.collisions == 0 and not r.replans

@@ -107,3 +107,14 @@ def test_outliers_are_gated():
     used = ekf.update(z)
     assert used <= 7 and ekf.rejected >= 1
     assert math.hypot(ekf.pose[0] - truth[0], ekf.pose[1] - truth[1]) < 0.005
+
+
+def test_wide_search_at_rest_finds_any_heading():
+    truth = (1.2, 0.9, 0.3)
+    ekf = SonarEKF((truth[0] - 0.6, truth[1] + 0.4, truth[2] - 2.1), MOUNTS, ROOM, TRACK_M)
+    for _ in range(5):
+        ekf.predict(0.0, 0.0)
+        ekf._sweeps.append((ekf.pose, sweep(truth)))
+    assert ekf.sweeps_at_rest(5)
+    assert ekf.relocalise(1.0, math.pi)
+    assert np.allclose(ekf.pose, truth, atol=0.03)

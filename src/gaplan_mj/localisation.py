@@ -33,8 +33,14 @@ GATE_CHI2 = 3.5**2
 LOST_TICKS = 5
 #: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
 RELOC_SWEEPS = 5
+#: Coarse candidates refined when relocalising.
+RELOC_SEEDS = 8
 #: A range residual beyond this counts as this much (a robust, truncated square) [m].
 RELOC_TRUNCATE_M = 0.10
+#: Lost this long [s], or wheel scales outside this range, and the estimate is not
+#: to be driven on.
+LOST_FOR_S = 1.0
+SCALE_RANGE = (0.75, 1.25)
 
 
 def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np.ndarray, max_range_m: float):
@@ -112,6 +118,9 @@ class SonarEKF:
         self._near = self.walls
         self._near_at = None
         self.lost_ticks = 0
+        #: Sweeps in a row that disagreed with the estimate, failed relocalisations
+        #: included: how long the filter has not known where it is.
+        self.lost_for = 0
         self.used = 0
         self.rejected = 0
         self.relocalisations = 0
@@ -125,6 +134,17 @@ class SonarEKF:
     @property
     def scales(self) -> tuple[float, float]:
         return float(self.mu[3]), float(self.mu[4])
+
+    def health(self, sweep_hz: float) -> str | None:
+        """Why the estimate can no longer be trusted, or None: lost for longer than
+        ``LOST_FOR_S`` despite relocalising, or wheel scales no real wheel has (a tilted
+        body's sonars seeing the floor, a slide the filter took for a wheel)."""
+        if self.lost_for >= LOST_FOR_S * sweep_hz:
+            return f"lost for {self.lost_for / sweep_hz:.1f} s: the sonars no longer match the map near the estimate"
+        kl, kr = self.scales
+        if not (SCALE_RANGE[0] <= kl <= SCALE_RANGE[1] and SCALE_RANGE[0] <= kr <= SCALE_RANGE[1]):
+            return f"wheel scales {kl:.3f} / {kr:.3f} left the physical range {SCALE_RANGE[0]:g}..{SCALE_RANGE[1]:g}"
+        return None
 
     def predict(self, dl_m: float, dr_m: float, dth_gyro: float | None = None) -> None:
         """Encoder travel of each wheel since the last call, as the odometry reads it
@@ -201,7 +221,9 @@ class SonarEKF:
     def update(self, ranges_m: np.ndarray) -> int:
         """Correct with one sonar sweep ``(8,)`` [m] (-1: no echo). Returns how many
         readings were used."""
-        z = np.asarray(ranges_m, float)
+        # MuJoCo clamps a rangefinder at its cutoff: an echo at the cutoff is "nothing
+        # nearer", not a wall there
+        z = np.where(np.asarray(ranges_m, float) >= self.rmax - 1e-9, -1.0, np.asarray(ranges_m, float))
         r, face, Hp, inc = self.expected()
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
@@ -222,12 +244,15 @@ class SonarEKF:
         del self._sweeps[:-RELOC_SWEEPS]
         if len(idx) == 0 or len(idx) * 2 < n_expect:
             self.lost_ticks += 1
+            self.lost_for += 1
             if self.lost_ticks >= LOST_TICKS and self.relocalise():
+                self.lost_for = 0
                 return 0
             if len(idx) == 0:
                 return 0
         else:
             self.lost_ticks = 0
+            self.lost_for = 0
         Hk = Hp[idx]
         PHt = self.P[:, :3] @ Hk.T  # (5, k)
         S = Hk @ PHt[:3] + np.diag(R[idx])
@@ -271,26 +296,45 @@ class SonarEKF:
             cost[a:a + 256] = res.sum(axis=(1, 2))
         return cost
 
+    def sweeps_at_rest(self, n: int) -> bool:
+        """Whether the last ``n`` stored sweeps were taken without moving (1 mm, 1 mrad)."""
+        if len(self._sweeps) < n:
+            return False
+        p = np.array([q for q, _ in self._sweeps[-n:]])
+        return bool(np.ptp(p[:, :2], axis=0).max() < 1e-3 and np.ptp(p[:, 2]) < 1e-3)
+
     def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6) -> bool:
         """Search poses within ``reach`` of the estimate for the one that best explains
-        the last sweeps (a coarse grid, then a fine one around its best); move there if
-        it is much better than where the filter is. Returns whether it moved."""
+        the last sweeps (a 0.1 m x 0.1 rad grid, then a 0.025 one around its best few);
+        move there if it is much better than where the filter is. Returns whether the
+        filter now knows where it is: it moved, or where it was explains the sweeps.
+        ``relocalisations`` counts the moves."""
         if len(self._sweeps) < RELOC_SWEEPS:
             return False
         here = np.array(self.pose)
-        best = here
-        for step, half in ((0.1, reach_m), (0.025, 0.1)):
-            n = int(round(half / step))
-            g = np.arange(-n, n + 1) * step
-            gt = np.arange(-n, n + 1) * step * (reach_rad / reach_m if half == reach_m else 1.0)
+
+        def grid(half_m, half_rad, step):
+            g = np.arange(-round(half_m / step), round(half_m / step) + 1) * step
+            gt = np.arange(-round(half_rad / step), round(half_rad / step) + 1) * step
             DX, DY, DT = np.meshgrid(g, g, gt, indexing="ij")
-            cand = best + np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
-            best = cand[int(np.argmin(self.sweep_cost(cand)))]
+            return np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
+
+        coarse = here + grid(reach_m, reach_rad, 0.1)
+        # at 0.1 m and 0.1 rad the true basin can score worse than a wrong place (its
+        # residuals hit the truncation): refine the best few, then choose
+        seeds = coarse[np.argsort(self.sweep_cost(coarse), kind="stable")[:RELOC_SEEDS]]
+        fine = (seeds[:, None, :] + grid(0.075, 0.075, 0.025)[None]).reshape(-1, 3)
+        best = fine[int(np.argmin(self.sweep_cost(fine)))]
         c_best, c_here = self.sweep_cost(np.stack([best, here]))
         self.lost_ticks = 0
         n_rays = sum(int((z > 0).sum()) for _, z in self._sweeps)
-        # worth moving only if the match is good in absolute terms and clearly better
-        if c_best > 0.25 * c_here or c_best > n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2:
+        good = n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2  # 3 cm a ray, four outliers
+        if c_here <= good and c_best > 0.25 * c_here:
+            # where the filter is already explains the sweeps (it was rejecting them for
+            # its tight gate, e.g. pressed against a wall): it is not lost
+            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+            return True
+        if c_best > 0.25 * c_here or c_best > good:
             self.P[0, 0] += 0.05**2  # no better place: widen a little and keep tracking
             self.P[1, 1] += 0.05**2
             self.P[2, 2] += 0.05**2

@@ -128,6 +128,10 @@ GUARD_SONARS = (1, 2, 3, 4)
 GUARD_HALF_WIDTH_M = 0.14 + 0.03
 GUARD_FRONT_M = 0.16
 GUARD_BUFFER_M = 0.03
+#: Stopped because lost, the robot searches this far ([m], [rad]) once it has this many
+#: sweeps taken at rest.
+RELOC_WIDE = (1.0, math.pi)
+RELOC_WIDE_SWEEPS = 5
 #: Contacts closer together than this are one collision [s].
 COLLISION_GAP_S = 0.5
 #: The guard holding the robot still this long counts as being stuck: stop and replan.
@@ -215,6 +219,7 @@ def simulate(
     sonar_sigma = f.sonar_noise_m
     replan_d = c.replan_distance
     stopping = False
+    lost: str | None = None  # why the localisation cannot be trusted, if it cannot
     n_replans = 0
     replans: list[tuple[float, np.ndarray]] = []
 
@@ -313,6 +318,15 @@ def simulate(
                     ekf.update(sonar)
                     corr = _compose(ekf.pose, _inverse(odom.pose))
                     pose = ekf.pose
+                    if lost is None:
+                        why = ekf.health(1.0 / (every * dt))
+                        if why is not None:
+                            # driving on a pose nobody can vouch for is how robots
+                            # meet walls: stop, and only go on if a wider search,
+                            # standing still, finds where it is
+                            lost = "scales" if why.startswith("wheel scales") else "lost"
+                            stopping = True
+                            events.append(f"localisation: {why} at t = {t:.2f} s: stopping")
                 gyro_acc = 0.0
                 if guard:
                     ahead = math.inf
@@ -366,8 +380,20 @@ def simulate(
                 if on_progress is not None:
                     on_progress(t)
             if stopping and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
-                if replan is None or n_replans >= c.max_replans:
-                    if replan is not None:
+                if lost == "lost" and ekf.sweeps_at_rest(RELOC_WIDE_SWEEPS):
+                    # standing still, the last sweeps agree with each other: search wider
+                    if ekf.relocalise(*RELOC_WIDE):
+                        corr = _compose(ekf.pose, _inverse(odom.pose))
+                        pose = ekf.pose
+                        lost = None
+                        events.append(f"localisation: the sweeps at rest place the robot at ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s")
+                    else:
+                        events.append(f"localisation: not found within {RELOC_WIDE[0]:g} m, any heading, standing still at t = {t:.2f} s: stopped")
+                        break
+                elif lost == "lost":
+                    continue  # let the sweeps of the robot at rest come in
+                if lost is not None or replan is None or n_replans >= c.max_replans:
+                    if replan is not None and lost is None:
                         events.append(f"stopped at t = {t:.2f} s after {n_replans} replans (max_replans {c.max_replans})")
                     break
                 n_replans += 1
