@@ -51,8 +51,9 @@
       <geom name="body_collision" class="collision" type="mesh" mesh="body_octagon"/>
       <geom name="body_visual" class="visual" type="mesh" mesh="body_octagon" material="body_red"/>
       <geom name="rear_caster" class="skid" size="0.02" pos="-0.13 0 -0.03" material="caster_grey"/>
-      <!-- anti-tip skid, 3 mm off the floor: touches only if the robot pitches forward -->
-      <geom name="front_skid" class="skid" size="0.015" pos="0.12 0 -0.032" material="caster_grey"/>
+      <!-- anti-tip skid, 8 mm off the floor: touches only if the robot pitches forward
+           (at 3 mm a 10 % smaller wheel let the robot rock onto it, lifting the other wheel) -->
+      <geom name="front_skid" class="skid" size="0.015" pos="0.12 0 -0.027" material="caster_grey"/>
 
       <site name="imu" pos="0 0 0.03" size="0.01" group="4"/>
       <site name="origin" pos="0 0 0" size="0.005" group="4"/>

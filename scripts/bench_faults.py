@@ -6,7 +6,8 @@ with dead reckoning alone (`controller.localisation: none`).
 
 The first magnitude of each fault is the robustness issue's (MobileSim's odometry error
 0.0075, left wheel radius +-5 %, floor friction 0.3, a 2 N s shove at 5 s, sonar noise
-0.02 m); the others are beyond it, to show where the margin ends. Prints a Markdown table
+0.02 m); the others are beyond it, to show where the margin ends, and the kidnapped
+robot (carried elsewhere at rest) is the classic test of a localiser. Prints a Markdown table
 (one cell per fault and configuration: how many of s1-s3 reached the goal, and how many
 runs touched a wall).
 """
@@ -30,10 +31,12 @@ def shove(ns: float) -> str:
 FAULTS: dict[str, list[tuple[str, str]]] = {
     "none": [("-", "")],
     "odometry error (per m, per rad)": [(m, f"faults.odometry_error={m}") for m in ("0.0075", "0.02", "0.05")],
-    "left wheel radius": [(f"{p:+d} %", f"faults.wheel_radius_error={p / 100}") for p in (5, -5, 10, -10, 20, -20)],
+    "left wheel radius": [(f"{p:+d} %", f"faults.wheel_radius_error={p / 100}") for p in (5, -5, 10, -10, 15, -15, 20, -20)],
     "floor friction": [(m, f"faults.floor_friction={m}") for m in ("0.3", "0.1", "0.05")],
     "shove at 5 s, sideways (N s)": [(f"{ns:+g}", shove(ns)) for ns in (2.0, -2.0, 4.0, -4.0, 6.0, -6.0)],
     "sonar noise (m)": [(m, f"faults.sonar_noise_m={m}") for m in ("0.02", "0.05", "0.1")],
+    "kidnap at 5 s (dx m, dy m, dyaw deg)": [(o, f"faults.kidnap={{time_s: 5.0, offset: [{o}]}}")
+                                             for o in ("0.5, 0, 90", "0, 0.5, -90", "-0.4, 0.4, 180")],
 }
 CONFIGS = {"sonar": [], "none": ["controller.localisation=none"]}
 

@@ -44,6 +44,7 @@ CASES = {
     "movingai broken header": ("MAI:type octile\nheight 4\nwidth\nmap\n....\n", "is not a MovingAI header line"),
     "map too large for budget": ("NPY:", "over map.max_memory_mb = 50"),
     "unknown localisation": (OK + "controller:\n  localisation: gps\n", "controller.localisation: Input should be 'sonar' or 'none'"),
+    "kidnap offset not three numbers": (OK + "faults:\n  kidnap: {offset: [0.5, 0.0]}\n", "faults.kidnap.offset"),
     "negative max_replans": (OK + "controller:\n  max_replans: -1\n", "controller.max_replans"),
 }
 

@@ -118,9 +118,10 @@ def test_gyro_heading_survives_the_shove_that_encoders_do_not():
     assert run("s3", ["controller.heading_source=gyro"]).status == "reached"
 
 
-def test_spun_round_by_a_shove_it_stops_finds_itself_and_replans():
-    # -4 N s spins s1's robot by 2.1 rad, which no tracking filter follows
-    r = run("s1", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])
+def test_kidnapped_it_stops_finds_itself_and_replans():
+    # carried 0.5 m and turned 90 degrees at rest: nothing but the sonars can tell
+    r = run("s1", ["faults.kidnap={time_s: 5.0, offset: [0.5, 0.0, 90.0]}"])
+    assert any(e.startswith("kidnapped") for e in r.events)
     assert any(e.startswith("localisation: lost") for e in r.events)
     found = next(e for e in r.events if "sweeps at rest place the robot" in e)
     t = float(found.split("t = ")[1].split(" s")[0])
@@ -129,9 +130,19 @@ def test_spun_round_by_a_shove_it_stops_finds_itself_and_replans():
     assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
 
 
+def test_learnt_wheels_also_drive_the_robot():
+    # +-10 %: the body rolls 1.6 degrees and the side sonars meet the floor at 3 m; the
+    # filter leaves them out, learns the wheel, and the commands use what it learnt
+    for e, k in ((0.1, 1.1), (-0.1, 0.9)):
+        r = run("s3", [f"faults.wheel_radius_error={e}"])
+        assert r.status == "reached" and r.collisions == 0
+        assert r.wheel_scales[0] == pytest.approx(k, abs=0.005)
+        assert r.max_crosstrack_m < 0.02
+
+
 def test_an_estimate_no_wheel_could_give_stops_the_robot():
-    # a -10 % wheel rolls the body 2 degrees; the side sonars see the floor, and the
-    # filter's wheel scales run away: it must stop, not drive on
-    r = run("s1", ["faults.wheel_radius_error=-0.1"])
+    # at -20 % the robot rocks onto its anti-tip skid and the right wheel lifts: no
+    # wheel scale explains that, and it must stop, not drive on
+    r = run("s1", ["faults.wheel_radius_error=-0.2"])
     assert any("left the physical range" in e for e in r.events)
     assert r.status == "not_reached" and r.collisions == 0 and not r.replans

@@ -168,12 +168,19 @@ class PushConfig(_Strict):
     impulse_Ns: tuple[Finite, Finite] = (0.0, 2.0)
 
 
+class KidnapConfig(_Strict):
+    time_s: NonNeg = 5.0
+    # [dx m, dy m, dyaw deg]: the robot is carried this far, in the world frame, at rest
+    offset: tuple[Finite, Finite, Finite] = (0.5, 0.0, 90.0)
+
+
 class FaultsConfig(_Strict):
     odometry_error: NonNeg = 0.0
     wheel_radius_error: Annotated[float, Field(gt=-0.5, lt=0.5, allow_inf_nan=False)] = 0.0
     floor_friction: Positive | None = None
     push: PushConfig | None = None
     sonar_noise_m: NonNeg = 0.0
+    kidnap: KidnapConfig | None = None
 
 
 class Scenario(_Strict):

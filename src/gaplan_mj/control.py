@@ -309,6 +309,8 @@ class WheelPID:
         return max(-self.lim, min(self.lim, self.kp * e + self.i + self.kd * d))
 
 
-def wheel_targets(v: float, w: float, radius_m: float = WHEEL_RADIUS_M, track_m: float = TRACK_M) -> tuple[float, float]:
-    """Differential-drive inverse kinematics: (v [m/s], w [rad/s]) -> wheel speeds [rad/s]."""
-    return (v - 0.5 * w * track_m) / radius_m, (v + 0.5 * w * track_m) / radius_m
+def wheel_targets(v: float, w: float, radius_m: float = WHEEL_RADIUS_M, track_m: float = TRACK_M,
+                  scale_l: float = 1.0, scale_r: float = 1.0) -> tuple[float, float]:
+    """Differential-drive inverse kinematics: (v [m/s], w [rad/s]) -> wheel speeds [rad/s].
+    ``scale_l`` / ``scale_r``: each wheel's true radius over ``radius_m``, as learnt."""
+    return (v - 0.5 * w * track_m) / (radius_m * scale_l), (v + 0.5 * w * track_m) / (radius_m * scale_r)

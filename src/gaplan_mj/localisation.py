@@ -33,6 +33,11 @@ GATE_CHI2 = 3.5**2
 LOST_TICKS = 5
 #: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
 RELOC_SWEEPS = 5
+#: Sonar distrust: the moving average's weight, and the reject shares at which a
+#: sonar is left out and taken back (hysteresis).
+REJECT_EMA = 0.05
+DISTRUST_ON = 0.5
+DISTRUST_OFF = 0.2
 #: Coarse candidates refined when relocalising.
 RELOC_SEEDS = 8
 #: A range residual beyond this counts as this much (a robust, truncated square) [m].
@@ -124,6 +129,10 @@ class SonarEKF:
         self.used = 0
         self.rejected = 0
         self.relocalisations = 0
+        #: Per sonar: the share of its recent echoes that failed the gate (a moving
+        #: average over about 20 sweeps), and whether it is left out for it.
+        self.reject_rate = np.zeros(len(self.m))
+        self.distrusted = np.zeros(len(self.m), bool)
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
 
@@ -236,13 +245,20 @@ class SonarEKF:
         nu = z - rf
         # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
         Sd = np.einsum("ij,jk,ik->i", Hp, self.P[:3, :3], Hp) + R
+        cand = ok.copy()
         ok &= nu * nu <= GATE_CHI2 * Sd
-        idx = np.flatnonzero(ok)
+        # a sonar whose echoes keep failing the gate sees something the map does not
+        # hold (the floor, from a tilted body; a box left in the corridor): its rare
+        # readings that pass, by coincidence, are not to be trusted either
+        self.reject_rate[cand] += REJECT_EMA * ((~ok[cand]).astype(float) - self.reject_rate[cand])
+        self.distrusted = np.where(self.reject_rate > DISTRUST_ON, True, np.where(self.reject_rate < DISTRUST_OFF, False, self.distrusted))
+        n_pass = int(ok.sum())
+        idx = np.flatnonzero(ok & ~self.distrusted)
         self.used += len(idx)
         self.rejected += n_expect - len(idx)
         self._sweeps.append((self.pose, z.copy()))
         del self._sweeps[:-RELOC_SWEEPS]
-        if len(idx) == 0 or len(idx) * 2 < n_expect:
+        if n_pass == 0 or n_pass * 2 < n_expect:
             self.lost_ticks += 1
             self.lost_for += 1
             if self.lost_ticks >= LOST_TICKS and self.relocalise():
@@ -297,11 +313,11 @@ class SonarEKF:
         return cost
 
     def sweeps_at_rest(self, n: int) -> bool:
-        """Whether the last ``n`` stored sweeps were taken without moving (1 mm, 1 mrad)."""
+        """Whether the last ``n`` stored sweeps were taken without moving (2 mm, 2 mrad)."""
         if len(self._sweeps) < n:
             return False
         p = np.array([q for q, _ in self._sweeps[-n:]])
-        return bool(np.ptp(p[:, :2], axis=0).max() < 1e-3 and np.ptp(p[:, 2]) < 1e-3)
+        return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
 
     def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6) -> bool:
         """Search poses within ``reach`` of the estimate for the one that best explains

@@ -129,7 +129,8 @@ def build_scene(
         r = 0.05 * float(left_wheel_radius_scale)
         g.size = [r, 0.0125, r]
         # the axle stays where it is, so the body rolls towards the smaller wheel, as a
-        # real robot's would: 0.8 deg at +-5 %, 1.6-2.1 deg at +-10 %, when the side
-        # sonars (9 cm up) begin to see the floor at 2.3-3.5 m instead of the walls
+        # real robot's would: 0.8 deg at +-5 % (the side sonars, 9 cm up, would meet the
+        # floor beyond their 5 m), 1.6 deg at +-10 % (floor at 3.0-3.3 m), 3.2 deg at
+        # +20 %; at -20 % it rocks onto its anti-tip skid and the right wheel lifts
     model = spec.compile()
     return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.blocked.sum()))

@@ -21,6 +21,7 @@ from .control import (
     RateLimiter, WheelPID, wheel_targets,
 )
 from .cspace import CSpace
+from .localisation import SCALE_RANGE
 from .scene import Scene, build_scene
 from .trajectory import Limits, PathProfile, profile
 
@@ -211,15 +212,18 @@ def simulate(
         ekf = SonarEKF((start[0], start[1], yaw0), mounts, scene.walls_xyxy_m, TRACK_M, max_range_m=sonar_cutoff)
     # map -> odometry correction; the controller's pose is corr * odom.pose
     corr = (0.0, 0.0, 0.0)
+    k_l = k_r = 1.0
     ekf_l = ekf_r = 0.0
     gyro_acc = 0.0
     base_id = m.body("base").id
     push_step = int(round(f.push.time_s / dt)) if f.push is not None else -1
+    kidnap_step = int(round(f.kidnap.time_s / dt)) if f.kidnap is not None else -1
     push_force = (f.push.impulse_Ns[0] / dt, f.push.impulse_Ns[1] / dt) if f.push is not None else (0.0, 0.0)
     sonar_sigma = f.sonar_noise_m
     replan_d = c.replan_distance
     stopping = False
     lost: str | None = None  # why the localisation cannot be trusted, if it cannot
+    still_since = 0.0
     n_replans = 0
     replans: list[tuple[float, np.ndarray]] = []
 
@@ -286,7 +290,7 @@ def simulate(
                 v, w = limiter(0.0, 0.0, dt)
             else:
                 v, w = limiter(min(cmd.v, v_cap), cmd.w, dt)
-            tl, tr = wheel_targets(v, w)
+            tl, tr = wheel_targets(v, w, scale_l=k_l, scale_r=k_r)
             ctrl_arr[0] = wpid_l(tl, wl, dt)
             ctrl_arr[1] = wpid_r(tr, wr, dt)
             _, ct_true, _, _ = truth.locate(tx, ty)
@@ -298,6 +302,17 @@ def simulate(
             tick = step % every == 0
             if tick:
                 m.opt.disableflags &= ~sensor_off
+            if step == kidnap_step:
+                # the kidnapped robot: carried (wheels off the floor) to a new pose and
+                # set down at rest; nothing the robot senses but its sonars says so
+                kx, ky, kth = f.kidnap.offset
+                qpos[0] += kx
+                qpos[1] += ky
+                yaw = _yaw(qpos[3:7]) + math.radians(kth)
+                qpos[3:7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+                qvel[:] = 0.0
+                mujoco.mj_forward(m, d)
+                events.append(f"kidnapped by ({kx:g} m, {ky:g} m, {kth:g} deg) at t = {t:.2f} s")
             if step == push_step:
                 d.xfrc_applied[base_id, 0:2] = push_force
                 events.append(f"shoved with {f.push.impulse_Ns[0]:g}, {f.push.impulse_Ns[1]:g} N s at t = {t:.2f} s")
@@ -318,6 +333,8 @@ def simulate(
                     ekf.update(sonar)
                     corr = _compose(ekf.pose, _inverse(odom.pose))
                     pose = ekf.pose
+                    # drive by the wheels the filter has learnt, within what a wheel can be
+                    k_l, k_r = (min(max(k, SCALE_RANGE[0]), SCALE_RANGE[1]) for k in ekf.scales)
                     if lost is None:
                         why = ekf.health(1.0 / (every * dt))
                         if why is not None:
@@ -379,19 +396,24 @@ def simulate(
                 next_progress += 1.0
                 if on_progress is not None:
                     on_progress(t)
+            if not (stopping and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still):
+                still_since = t
             if stopping and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
-                if lost == "lost" and ekf.sweeps_at_rest(RELOC_WIDE_SWEEPS):
-                    # standing still, the last sweeps agree with each other: search wider
+                if ekf is not None and lost != "scales":
+                    # before planning from where it believes it is, the robot checks that
+                    # belief against sweeps taken at rest, searching 1 m and any heading
+                    if not ekf.sweeps_at_rest(RELOC_WIDE_SWEEPS) and t - still_since < 1.0:
+                        continue  # let the sweeps of the robot at rest come in
+                    moved = ekf.relocalisations
                     if ekf.relocalise(*RELOC_WIDE):
                         corr = _compose(ekf.pose, _inverse(odom.pose))
                         pose = ekf.pose
+                        if lost is not None or ekf.relocalisations > moved:
+                            events.append(f"localisation: the sweeps at rest place the robot at ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s")
                         lost = None
-                        events.append(f"localisation: the sweeps at rest place the robot at ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s")
                     else:
                         events.append(f"localisation: not found within {RELOC_WIDE[0]:g} m, any heading, standing still at t = {t:.2f} s: stopped")
                         break
-                elif lost == "lost":
-                    continue  # let the sweeps of the robot at rest come in
                 if lost is not None or replan is None or n_replans >= c.max_replans:
                     if replan is not None and lost is None:
                         events.append(f"stopped at t = {t:.2f} s after {n_replans} replans (max_replans {c.max_replans})")
