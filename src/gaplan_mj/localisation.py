@@ -38,6 +38,9 @@ RELOC_SWEEPS = 5
 REJECT_EMA = 0.05
 DISTRUST_ON = 0.5
 DISTRUST_OFF = 0.2
+#: Sonar noise estimate: residuals kept (about 10 sweeps), and its ceiling [m].
+NOISE_WINDOW = 64
+NOISE_CAP_M = 0.12
 #: Coarse candidates refined when relocalising.
 RELOC_SEEDS = 8
 #: A range residual beyond this counts as this much (a robust, truncated square) [m].
@@ -132,6 +135,8 @@ class SonarEKF:
         #: Per sonar: the share of its recent echoes that failed the gate (a moving
         #: average over about 20 sweeps), and whether it is left out for it.
         self.reject_rate = np.zeros(len(self.m))
+        self._resid: list[float] = []
+        self.sonar_sigma_m = noise.sonar_sigma_m
         self.distrusted = np.zeros(len(self.m), bool)
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
@@ -240,13 +245,21 @@ class SonarEKF:
         if n_expect == 0:
             return 0
         rf = np.where(seen, r, 0.0)
-        sig = self.n.sonar_sigma_m + 0.01 * rf
-        R = sig * sig
         nu = z - rf
+        sig = self.sonar_sigma_m + 0.01 * rf
+        R = sig * sig
         # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
         Sd = np.einsum("ij,jk,ik->i", Hp, self.P[:3, :3], Hp) + R
         cand = ok.copy()
         ok &= nu * nu <= GATE_CHI2 * Sd
+        # the sonars' noise as they show it: a robust spread (MAD) of the residuals that
+        # passed the gate in the last sweeps, never below what the filter assumes and
+        # capped. Only passing ones: a lost filter's wild residuals must not widen its gate
+        self._resid.extend(np.abs(nu[ok]).tolist())
+        del self._resid[:-NOISE_WINDOW]
+        if len(self._resid) >= 16:
+            mad = 1.4826 * float(np.median(self._resid))
+            self.sonar_sigma_m = min(max(self.n.sonar_sigma_m, mad), NOISE_CAP_M)
         # a sonar whose echoes keep failing the gate sees something the map does not
         # hold (the floor, from a tilted body; a box left in the corridor): its rare
         # readings that pass, by coincidence, are not to be trusted either

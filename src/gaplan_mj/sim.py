@@ -21,7 +21,7 @@ from .control import (
     RateLimiter, WheelPID, wheel_targets,
 )
 from .cspace import CSpace
-from .localisation import SCALE_RANGE
+from .localisation import LOST_TICKS, SCALE_RANGE
 from .scene import Scene, build_scene
 from .trajectory import Limits, PathProfile, profile
 
@@ -133,10 +133,27 @@ GUARD_BUFFER_M = 0.03
 #: sweeps taken at rest.
 RELOC_WIDE = (1.0, math.pi)
 RELOC_WIDE_SWEEPS = 5
+#: Speed limits while the localisation is in doubt [m/s], [rad/s].
+DOUBT_V_MPS = 0.05
+DOUBT_W_RADPS = 0.3
 #: Contacts closer together than this are one collision [s].
 COLLISION_GAP_S = 0.5
 #: The guard holding the robot still this long counts as being stuck: stop and replan.
 GUARD_STUCK_S = 2.0
+
+
+def _set_down(cspace: CSpace, x: float, y: float) -> tuple[float, float]:
+    """Where a kidnapper puts the robot down: the asked point if the body, turning,
+    clears every wall there, else the nearest point within 0.5 m that does — nobody
+    sets a robot down inside a wall."""
+    need = 0.25  # the body's corners reach 0.22 m from the axle centre
+    if float(cspace.clearance(np.array([[x, y]]))[0]) >= need:
+        return x, y
+    a = np.linspace(0.0, 2.0 * math.pi, 72, endpoint=False)
+    r = np.arange(1, 51) * 0.01
+    cand = (np.array([x, y])[None, None] + r[:, None, None] * np.stack([np.cos(a), np.sin(a)], -1)[None]).reshape(-1, 2)
+    ok = np.flatnonzero(cspace.clearance(cand) >= need)
+    return (float(cand[ok[0], 0]), float(cand[ok[0], 1])) if len(ok) else (x, y)
 
 
 def simulate(
@@ -239,6 +256,7 @@ def simulate(
     use_gyro = c.heading_source == "gyro"
     guard = c.sonar_guard
     v_cap = math.inf
+    w_cap = math.inf
     guard_held_s = 0.0
     guard_stops = 0
     gx, gy = float(goal_xy_m[0]), float(goal_xy_m[1])
@@ -289,7 +307,7 @@ def simulate(
             if stopping:
                 v, w = limiter(0.0, 0.0, dt)
             else:
-                v, w = limiter(min(cmd.v, v_cap), cmd.w, dt)
+                v, w = limiter(min(cmd.v, v_cap), max(-w_cap, min(w_cap, cmd.w)), dt)
             tl, tr = wheel_targets(v, w, scale_l=k_l, scale_r=k_r)
             ctrl_arr[0] = wpid_l(tl, wl, dt)
             ctrl_arr[1] = wpid_r(tr, wr, dt)
@@ -306,13 +324,12 @@ def simulate(
                 # the kidnapped robot: carried (wheels off the floor) to a new pose and
                 # set down at rest; nothing the robot senses but its sonars says so
                 kx, ky, kth = f.kidnap.offset
-                qpos[0] += kx
-                qpos[1] += ky
+                qpos[0], qpos[1] = _set_down(cspace, qpos[0] + kx, qpos[1] + ky)
                 yaw = _yaw(qpos[3:7]) + math.radians(kth)
                 qpos[3:7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
                 qvel[:] = 0.0
                 mujoco.mj_forward(m, d)
-                events.append(f"kidnapped by ({kx:g} m, {ky:g} m, {kth:g} deg) at t = {t:.2f} s")
+                events.append(f"kidnapped by ({kx:g} m, {ky:g} m, {kth:g} deg) at t = {t:.2f} s, set down at ({qpos[0]:.3f}, {qpos[1]:.3f}) m")
             if step == push_step:
                 d.xfrc_applied[base_id, 0:2] = push_force
                 events.append(f"shoved with {f.push.impulse_Ns[0]:g}, {f.push.impulse_Ns[1]:g} N s at t = {t:.2f} s")
@@ -333,6 +350,9 @@ def simulate(
                     ekf.update(sonar)
                     corr = _compose(ekf.pose, _inverse(odom.pose))
                     pose = ekf.pose
+                    # in doubt (the sweeps have disagreed for 0.1 s and a nearby pose does
+                    # not explain them), creep until it agrees again or gives up
+                    w_cap = DOUBT_W_RADPS if ekf.lost_for >= LOST_TICKS else math.inf
                     # drive by the wheels the filter has learnt, within what a wheel can be
                     k_l, k_r = (min(max(k, SCALE_RANGE[0]), SCALE_RANGE[1]) for k in ekf.scales)
                     if lost is None:
@@ -354,6 +374,11 @@ def simulate(
                             if hx > 0.0 and abs(hy) < GUARD_HALF_WIDTH_M:
                                 ahead = min(ahead, hx - GUARD_FRONT_M)
                     v_cap = math.sqrt(2.0 * lim.decel * max(0.0, ahead - GUARD_BUFFER_M))
+                else:
+                    v_cap = math.inf
+                if w_cap < math.inf:
+                    v_cap = min(v_cap, DOUBT_V_MPS)
+                if guard:
                     if v_cap < 0.02 and not stopping and not ctrl.ghost.done:
                         guard_held_s += every * dt
                         if guard_held_s >= GUARD_STUCK_S:
