@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gaplan_mj.config import ControllerConfig
-from gaplan_mj.control import TICK_M, Odometry, PLeaderController, RateLimiter, WheelPID, wheel_targets
+from gaplan_mj.control import TICK_M, Ghost, GoalApproach, Odometry, PLeaderController, RateLimiter, WheelPID, wheel_targets
 from gaplan_mj.maps import OccupancyGrid
 from gaplan_mj.scene import build_scene
 from gaplan_mj.trajectory import Limits, profile
@@ -108,3 +108,30 @@ def test_straight_line_speed_matches_command():
 def test_spin_in_place_matches_command():
     v, w = drive(0.0, 0.6)
     assert w == pytest.approx(0.6, rel=0.02) and v < 0.01
+
+
+def test_wheel_targets_with_learnt_scales():
+    # a left wheel 10 % large needs 10 % less spin for the same travel
+    tl, tr = wheel_targets(0.5, 0.0, scale_l=1.1)
+    assert tl == pytest.approx(0.5 / (0.05 * 1.1)) and tr == pytest.approx(0.5 / 0.05)
+
+
+def test_goal_approach_by_hand():
+    ga = GoalApproach((0.1, 0.0))
+    assert ga.command((0.0, 0.0, 0.0)) == pytest.approx((0.08, 0.0))  # ahead: 0.8 * 0.1 m
+    assert ga.command((0.2, 0.0, 0.0)) == pytest.approx((-0.08, 0.0))  # behind: back onto it
+    v, w = ga.command((0.1, -0.1, 0.0))  # beside: turn first
+    assert v == 0.0 and w == pytest.approx(1.5 * math.pi / 2)
+    assert GoalApproach((5.0, 0.0)).command((0.0, 0.0, 0.0))[0] == pytest.approx(0.1)  # capped
+
+
+def test_ghost_speed_scales_time():
+    prof = profile(np.column_stack([np.linspace(0, 3, 301), np.zeros(301)]), Limits())
+    full, half = Ghost(prof), Ghost(prof)
+    half.speed = 0.5
+    for _ in range(500):
+        full.advance(0.002, 0.0)
+    for _ in range(1000):
+        half.advance(0.002, 0.0)
+    assert half.s_m == pytest.approx(full.s_m, abs=1e-9)  # 2 s at half speed = 1 s planned
+    assert half.v_mps == pytest.approx(0.5 * full.v_mps, abs=1e-9)

@@ -146,3 +146,10 @@ def test_an_estimate_no_wheel_could_give_stops_the_robot():
     r = run("s1", ["faults.wheel_radius_error=-0.2"])
     assert any("left the physical range" in e for e in r.events)
     assert r.status == "not_reached" and r.collisions == 0 and not r.replans
+
+
+def test_on_ice_it_feels_the_slip_and_slows():
+    r = run("s1", ["faults.floor_friction=0.05"])
+    assert any(e.startswith("wheel slip") for e in r.events)
+    assert r.status == "reached" and r.collisions == 0
+    assert r.reach_time_s > 1.5 * r.min_time_s  # it drove slower than planned

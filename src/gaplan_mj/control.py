@@ -154,6 +154,9 @@ class Ghost:
         self.hard = lag_hard_m
         self.s_m = 0.0
         self.v_mps = 0.0
+        #: Time scale of the profile (1: as planned): speeds scale by it, accelerations
+        #: by its square. Lowered when the wheels slip.
+        self.speed = 1.0
 
     @property
     def done(self) -> bool:
@@ -166,7 +169,7 @@ class Ghost:
             rate = 0.0
         else:
             rate = 1.0 - (lag_m - self.soft) / (self.hard - self.soft)
-        self.tau += rate * dt
+        self.tau += rate * self.speed * dt
         t, i, n = self.t, self.i, self.n
         while i + 1 < n and t[i + 1] <= self.tau:
             i += 1
@@ -174,7 +177,7 @@ class Ghost:
         if i + 1 < n and t[i + 1] > t[i]:
             u = (self.tau - t[i]) / (t[i + 1] - t[i])
             self.s_m = self.s[i] + u * (self.s[i + 1] - self.s[i])
-            self.v_mps = rate * (self.v[i] + u * (self.v[i + 1] - self.v[i]))
+            self.v_mps = rate * self.speed * (self.v[i] + u * (self.v[i + 1] - self.v[i]))
         else:
             self.s_m, self.v_mps = self.s[-1], 0.0
 
@@ -267,6 +270,28 @@ class PLeaderController:
         lvel_mmps = abs(f) * c.lc
         rotvel_dps = alpha_f * c.rc
         return Command(lvel_mmps / 1000.0, math.radians(rotvel_dps), ct, wrap(h - th), s_r, self.ghost.s_m)
+
+
+class GoalApproach:
+    """The last centimetres: a path follower at the end of its path cannot remove a
+    sideways offset (its along-track error is zero there). This turns to the goal and
+    creeps onto it, backwards if the goal is behind."""
+
+    def __init__(self, goal_xy_m, v_max_mps: float = 0.1, k_v: float = 0.8, k_w: float = 1.5):
+        self.gx, self.gy = float(goal_xy_m[0]), float(goal_xy_m[1])
+        self.v_max, self.k_v, self.k_w = v_max_mps, k_v, k_w
+
+    def command(self, pose) -> tuple[float, float]:
+        x, y, th = pose
+        d = math.hypot(self.gx - x, self.gy - y)
+        bearing = wrap(math.atan2(self.gy - y, self.gx - x) - th)
+        speed = min(self.v_max, self.k_v * d)
+        if abs(bearing) <= math.radians(60.0):
+            return speed * math.cos(bearing), self.k_w * bearing
+        if abs(bearing) >= math.radians(120.0):
+            back = wrap(bearing - math.pi)
+            return -speed * math.cos(back), self.k_w * back
+        return 0.0, self.k_w * bearing
 
 
 class RateLimiter:

@@ -17,7 +17,7 @@ import numpy as np
 
 from .config import Scenario
 from .control import (
-    TICK_M, TRACK_M, WHEEL_RADIUS_M, Odometry, PathTracker, PIDController, PLeaderController,
+    TICK_M, TRACK_M, WHEEL_RADIUS_M, GoalApproach, Odometry, PathTracker, PIDController, PLeaderController,
     RateLimiter, WheelPID, wheel_targets,
 )
 from .cspace import CSpace
@@ -133,6 +133,16 @@ GUARD_BUFFER_M = 0.03
 #: sweeps taken at rest.
 RELOC_WIDE = (1.0, math.pi)
 RELOC_WIDE_SWEEPS = 5
+#: Wheel slip: sweeps compared (0.2 s), the travel mismatch that counts, the least
+#: travel it is judged on [m], and how the profile is slowed (factor, floor).
+SLIP_WINDOW = 10
+SLIP_RATIO = 0.25
+SLIP_MIN_M = 0.08
+SLIP_BACKOFF = 0.75
+SLIP_SPEED_MIN = 0.35
+#: At rest this long at the path's end but outside the goal tolerance, the robot
+#: turns to the goal and creeps onto it [s].
+DOCK_AFTER_S = 0.5
 #: Speed limits while the localisation is in doubt [m/s], [rad/s].
 DOUBT_V_MPS = 0.05
 DOUBT_W_RADPS = 0.3
@@ -249,6 +259,12 @@ def simulate(
 
     ctrl, truth = follow(prof)
     limiter = RateLimiter(lim)
+    speed = 1.0  # the profile's time scale, lowered on slip
+    approach = GoalApproach(goal_xy_m)
+    docking = False
+    end_rest_since = 0.0
+    hist: list = []
+    slip_next = 0.0
     tau = float(m.actuator_ctrlrange[0, 1])
     wpid_l = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
     wpid_r = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
@@ -301,6 +317,8 @@ def simulate(
             tth = _yaw(qpos[3:7])
             pose = (tx, ty, tth) if use_truth else (_compose(corr, odom.pose) if ekf is not None else odom.pose)
             cmd = ctrl.command(pose, dt)
+            if docking:
+                cmd.v, cmd.w = approach.command(pose)
             if not stopping and abs(cmd.crosstrack) > replan_d:
                 stopping = True
                 events.append(f"left the path by {abs(cmd.crosstrack):.3f} m (> replan_distance {replan_d:g} m) at t = {t:.2f} s: stopping")
@@ -355,6 +373,23 @@ def simulate(
                     w_cap = DOUBT_W_RADPS if ekf.lost_for >= LOST_TICKS else math.inf
                     # drive by the wheels the filter has learnt, within what a wheel can be
                     k_l, k_r = (min(max(k, SCALE_RANGE[0]), SCALE_RANGE[1]) for k in ekf.scales)
+                    # wheel slip: the wheels turned further than the robot moved (by the
+                    # sonars) over the last 0.2 s; slow the whole profile so its
+                    # accelerations fit the floor
+                    hist.append((ekf.pose, odom.left_m, odom.right_m))
+                    del hist[:-SLIP_WINDOW]
+                    if len(hist) == SLIP_WINDOW and t >= slip_next:
+                        (x0, y0, th0), l0, r0 = hist[0]
+                        d_enc = 0.5 * (k_l * (odom.left_m - l0) + k_r * (odom.right_m - r0))
+                        d_est = (pose[0] - x0) * math.cos(th0) + (pose[1] - y0) * math.sin(th0)
+                        if abs(d_enc - d_est) > SLIP_RATIO * max(abs(d_enc), abs(d_est), SLIP_MIN_M):
+                            speed = max(SLIP_SPEED_MIN, speed * SLIP_BACKOFF)
+                            # the ghost only: the rate limiter keeps its full deceleration,
+                            # which is the robot's ability to stop
+                            ctrl.ghost.speed = speed
+                            slip_next = t + 0.5
+                            events.append(f"wheel slip at t = {t:.2f} s: the wheels turned {d_enc:.3f} m, the robot moved "
+                                          f"{d_est:.3f} m; profile slowed to {speed:.2f} of planned")
                     if lost is None:
                         why = ekf.health(1.0 / (every * dt))
                         if why is not None:
@@ -450,6 +485,8 @@ def simulate(
                     break
                 prof = profile(np.asarray(new, float), lim)
                 ctrl, truth = follow(prof)
+                ctrl.ghost.speed = speed
+                docking = False
                 replans.append((t, prof.xy_m.copy()))
                 events.append(f"replan {n_replans} from ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s: {prof.s_m[-1]:.2f} m to the goal")
                 stopping = False
@@ -457,10 +494,17 @@ def simulate(
                 continue
             if ctrl.ghost.done and not stopping:
                 bx, by, _ = pose
-                if math.hypot(bx - gx, by - gy) <= tol and abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still:
+                at_rest = abs(wl) * WHEEL_RADIUS_M < still and abs(wr) * WHEEL_RADIUS_M < still
+                if math.hypot(bx - gx, by - gy) <= tol and at_rest:
                     reached_at = t + dt
                     status = "reached"
                     break
+                if not at_rest or docking:
+                    end_rest_since = t
+                elif t - end_rest_since >= DOCK_AFTER_S:
+                    docking = True
+                    events.append(f"at the end of the path {math.hypot(bx - gx, by - gy):.3f} m from the goal at t = {t:.2f} s: "
+                                  "turning to it and creeping on")
     except KeyboardInterrupt:
         status = "interrupted"
     finally:
