@@ -264,6 +264,7 @@ def simulate(
     docking = False
     end_rest_since = 0.0
     hist: list = []
+    relocs_seen = 0
     slip_next = 0.0
     tau = float(m.actuator_ctrlrange[0, 1])
     wpid_l = WheelPID(c.wheel_kp, c.wheel_ki, c.wheel_kd, tau)
@@ -376,6 +377,11 @@ def simulate(
                     # wheel slip: the wheels turned further than the robot moved (by the
                     # sonars) over the last 0.2 s; slow the whole profile so its
                     # accelerations fit the floor
+                    if ekf.lost_for or ekf.relocalisations != relocs_seen:
+                        # a jump of the estimate is not motion: judge slip only on a
+                        # window the filter tracked throughout
+                        hist.clear()
+                        relocs_seen = ekf.relocalisations
                     hist.append((ekf.pose, odom.left_m, odom.right_m))
                     del hist[:-SLIP_WINDOW]
                     if len(hist) == SLIP_WINDOW and t >= slip_next:
@@ -499,7 +505,9 @@ def simulate(
                     reached_at = t + dt
                     status = "reached"
                     break
-                if not at_rest or docking:
+                # p_leader stays the report's law to the end: its creeping finish is
+                # what Table 4's gains give
+                if not at_rest or docking or c.type != "pid":
                     end_rest_since = t
                 elif t - end_rest_since >= DOCK_AFTER_S:
                     docking = True
