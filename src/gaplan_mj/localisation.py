@@ -23,6 +23,7 @@ covariance so the next readings pull it back, rather than trusting dead reckonin
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,26 +68,23 @@ def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np
     k = len(angles_rad)
     if len(boxes_xyxy_m) == 0:
         return np.full(k, np.inf), np.full(k, -1)
-    ux, uy = np.cos(angles_rad), np.sin(angles_rad)
+    u = np.column_stack([np.cos(angles_rad), np.sin(angles_rad)])
     # an axis-parallel ray: a tiny component instead of 0 keeps the slabs' inf/-inf
     # right without a branch (the hit moves by < 1e-9 m at 5 m)
-    ux = np.where(np.abs(ux) < 1e-12, 1e-12, ux)
-    uy = np.where(np.abs(uy) < 1e-12, 1e-12, uy)
-    ix, iy = (1.0 / ux)[:, None], (1.0 / uy)[:, None]
-    ox, oy = origins_xy_m[:, 0:1], origins_xy_m[:, 1:2]
-    B = boxes_xyxy_m
-    ax, bx = (B[:, 0] - ox) * ix, (B[:, 2] - ox) * ix
-    ay, by = (B[:, 1] - oy) * iy, (B[:, 3] - oy) * iy
-    t0x, t0y = np.minimum(ax, bx), np.minimum(ay, by)
-    t_in = np.maximum(t0x, t0y)
-    t_out = np.minimum(np.maximum(ax, bx), np.maximum(ay, by))
+    inv = (1.0 / np.where(np.abs(u) < 1e-12, 1e-12, u))[:, :, None]  # (k, 2, 1)
+    o = origins_xy_m[:, :, None]
+    B = boxes_xyxy_m.T  # (4, B): rows x0, y0, x1, y1
+    ta, tb = (B[None, 0:2] - o) * inv, (B[None, 2:4] - o) * inv  # (k, 2, B) slab entries, x and y
+    t0 = np.minimum(ta, tb)
+    t_in = t0.max(axis=1)
+    t_out = np.maximum(ta, tb).min(axis=1)
     t = np.where((t_in <= t_out) & (t_out >= 0.0), np.maximum(t_in, 0.0), np.inf)
     j = np.argmin(t, axis=1)
     rows = np.arange(k)
     r = t[rows, j]
-    face = np.where(t0x[rows, j] >= t0y[rows, j], 0, 1)
-    none = ~(r <= max_range_m)
-    return np.where(none, np.inf, r), np.where(none, -1, face)
+    hit = r <= max_range_m
+    face = np.where(t0[rows, 0, j] >= t0[rows, 1, j], 0, 1)
+    return np.where(hit, r, np.inf), np.where(hit, face, -1)
 
 
 @dataclass(frozen=True)
@@ -209,16 +207,17 @@ class SonarEKF:
         r, face = cast_rays(np.column_stack([px, py]), phi, boxes, self.rmax)
         cphi, sphi = np.cos(phi), np.sin(phi)
         dpx, dpy = -s * mx - c * my, c * mx - s * my  # d(origin)/d(theta)
-        H = np.zeros((len(r), 3))
         rf = np.where(np.isfinite(r), r, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fx, fy = face == 0, face == 1
-            # x-face: r = (X - px) / cos(phi); y-face: r = (Y - py) / sin(phi)
-            H[fx, 0] = -1.0 / cphi[fx]
-            H[fx, 2] = -dpx[fx] / cphi[fx] + rf[fx] * sphi[fx] / cphi[fx]
-            H[fy, 1] = -1.0 / sphi[fy]
-            H[fy, 2] = -dpy[fy] / sphi[fy] - rf[fy] * cphi[fy] / sphi[fy]
-        incidence = np.where(fx, np.arccos(np.clip(np.abs(cphi), 0, 1)), np.arccos(np.clip(np.abs(sphi), 0, 1)))
+        fx, fy = face == 0, face == 1
+        # x-face: r = (X - px) / cos(phi); y-face: r = (Y - py) / sin(phi). The ray's
+        # component across the face it hits is never 0, the others are masked off
+        across = np.where(fx, cphi, np.where(fy, sphi, 1.0))
+        inv = 1.0 / across
+        H = np.zeros((len(r), 3))
+        H[:, 0] = np.where(fx, -inv, 0.0)
+        H[:, 1] = np.where(fy, -inv, 0.0)
+        H[:, 2] = np.where(fx, (rf * sphi - dpx) * inv, np.where(fy, -(rf * cphi + dpy) * inv, 0.0))
+        incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         return r, face, H, incidence
 
     def _boxes_near(self, x: float, y: float) -> np.ndarray:
@@ -249,7 +248,7 @@ class SonarEKF:
         sig = self.sonar_sigma_m + 0.01 * rf
         R = sig * sig
         # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
-        Sd = np.einsum("ij,jk,ik->i", Hp, self.P[:3, :3], Hp) + R
+        Sd = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1) + R
         cand = ok.copy()
         ok &= nu * nu <= GATE_CHI2 * Sd
         # the sonars' noise as they show it: a robust spread (MAD) of the residuals that
@@ -258,7 +257,7 @@ class SonarEKF:
         self._resid.extend(np.abs(nu[ok]).tolist())
         del self._resid[:-NOISE_WINDOW]
         if len(self._resid) >= 16:
-            mad = 1.4826 * float(np.median(self._resid))
+            mad = 1.4826 * statistics.median(self._resid)  # a sort of 64: cheaper than numpy's
             self.sonar_sigma_m = min(max(self.n.sonar_sigma_m, mad), NOISE_CAP_M)
         # a sonar whose echoes keep failing the gate sees something the map does not
         # hold (the floor, from a tilted body; a box left in the corridor): its rare
