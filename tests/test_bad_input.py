@@ -46,6 +46,8 @@ CASES = {
     "unknown localisation": (OK + "controller:\n  localisation: gps\n", "controller.localisation: Input should be 'sonar' or 'none'"),
     "kidnap offset not three numbers": (OK + "faults:\n  kidnap: {offset: [0.5, 0.0]}\n", "faults.kidnap.offset"),
     "negative max_replans": (OK + "controller:\n  max_replans: -1\n", "controller.max_replans"),
+    "obstacle box inside out": (OK + "faults:\n  obstacles: [[3, 2, 1, 4]]\n", "faults.obstacles[0]: [3.0, 2.0, 1.0, 4.0] must be [x_min, y_min, x_max, y_max]"),
+    "obstacle box of three numbers": (OK + "faults:\n  obstacles: [[3, 2, 1]]\n", "faults.obstacles[0]"),
 }
 
 

@@ -52,7 +52,9 @@ def test_localisation_learns_the_wrong_wheel_and_odometry_alone_does_not():
 
 def test_thrown_off_the_path_it_replans_and_reaches():
     r = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])
-    assert any("left the path" in e for e in r.events)
+    # thrown towards the partition, it is either more than replan_distance off the path
+    # or held by the sonar guard well off it
+    assert any("left the path" in e or "off its path" in e for e in r.events)
     assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
     t, path = r.replans[0]
     assert t > 5.0 and np.linalg.norm(path[-1] - r.log.true_pose[-1, :2]) < 0.06  # planned to the goal
@@ -153,3 +155,21 @@ def test_on_ice_it_feels_the_slip_and_slows():
     assert any(e.startswith("wheel slip") for e in r.events)
     assert r.status == "reached" and r.collisions == 0
     assert r.reach_time_s > 1.5 * r.min_time_s  # it drove slower than planned
+
+
+def test_a_box_the_map_does_not_hold_is_gone_round():
+    box = (5.1, 8.6, 5.5, 9.0)  # on s2's path, past the partition
+    r = run("s2", [f"faults.obstacles=[[{box[0]}, {box[1]}, {box[2]}, {box[3]}]]"])
+    assert r.status == "reached" and r.collisions == 0
+    assert r.guard_stops >= 1 and len(r.replans) >= 1
+    assert any("the map does not hold" in e for e in r.events)
+    xy = r.log.true_pose[:, :2]
+    dx = np.maximum(np.maximum(box[0] - xy[:, 0], xy[:, 0] - box[2]), 0.0)
+    dy = np.maximum(np.maximum(box[1] - xy[:, 1], xy[:, 1] - box[3]), 0.0)
+    assert np.hypot(dx, dy).min() > 0.16  # the axle centre stayed a body's front away
+    # the first replan goes round what the sonars saw of it (its south-west face), not
+    # along the path it was stopped on
+    _, path = r.replans[0]
+    plain = run("s2", [])
+    off = np.hypot(*(path[:, None, :] - plain.log.true_pose[None, :, :2]).transpose(2, 0, 1)).min(axis=1)
+    assert off.max() > 0.3

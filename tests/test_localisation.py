@@ -118,3 +118,28 @@ def test_wide_search_at_rest_finds_any_heading():
     assert ekf.sweeps_at_rest(5)
     assert ekf.relocalise(1.0, math.pi)
     assert np.allclose(ekf.pose, truth, atol=0.03)
+
+
+def test_echoes_nearer_than_the_map_are_reported_unmapped():
+    truth = (1.2, 0.9, 0.3)
+    ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
+    z = sweep(truth)
+    z[2] = 0.3  # a box 0.3 m in front of sonar 2; the map's wall is metres away
+    z[5] -= 0.05  # 5 cm short: within what noise and the map's cells explain
+    ekf.predict(0.0, 0.0)
+    ekf.update(z)
+    assert ekf.unmapped.tolist() == [2]
+
+
+def test_at_rest_a_box_in_front_of_the_sonars_does_not_lose_the_robot():
+    # held up by a box the map does not hold, four front sonars read 0.25 m: the pose
+    # the filter has explains everything else, and the wide check at rest must say so
+    truth = (1.2, 0.9, 0.3)
+    ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
+    z = sweep(truth)
+    z[1:5] = 0.25
+    for _ in range(5):
+        ekf._sweeps.append((ekf.pose, z.copy()))
+    assert not ekf.relocalise(1.0, math.pi)  # every echo costs alike: nowhere explains them
+    assert ekf.relocalise(1.0, math.pi, short_weight=0.1)
+    assert np.allclose(ekf.pose, truth, atol=1e-12)  # confirmed where it was, not moved

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from gaplan_mj.config import parse_scenario
+from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.problem import load_grid
 from gaplan_mj.scene import build_scene, merge_rectangles, robot_model_path
 
@@ -82,3 +82,14 @@ def test_export_opens_as_mjcf(tmp_path):
     path.write_text(sc.to_xml())
     m = mujoco.MjModel.from_xml_path(str(path))
     assert m.ngeom == sc.model.ngeom and m.body("walls").id > 0
+
+
+def test_unmapped_obstacles_are_walls_the_localisation_does_not_know():
+    grid = load_grid(load_scenario(SCENARIOS / "s2.yaml"))
+    plain = build_scene(grid, np.array([2.5, 5.0]), 0.0)
+    sc = build_scene(grid, np.array([2.5, 5.0]), 0.0, obstacles_xyxy_m=[[5.1, 8.6, 5.5, 9.0]])
+    assert np.array_equal(sc.walls_xyxy_m, plain.walls_xyxy_m)  # the map's walls only
+    g = sc.model.geom("unmapped_0")
+    assert sc.model.geom_bodyid[g.id] == sc.model.body("walls").id  # touching it is a collision
+    assert sc.model.geom_pos[g.id][:2].tolist() == pytest.approx([5.3, 8.8])
+    assert sc.model.geom_size[g.id][:2].tolist() == pytest.approx([0.2, 0.2])

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .exceptions import ConfigError
 
@@ -174,6 +174,15 @@ class KidnapConfig(_Strict):
     offset: tuple[Finite, Finite, Finite] = (0.5, 0.0, 90.0)
 
 
+def _check_box(box: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    if not (box[0] < box[2] and box[1] < box[3]):
+        raise ValueError(f"{list(box)} must be [x_min, y_min, x_max, y_max] with x_min < x_max and y_min < y_max (metres)")
+    return box
+
+
+Box = Annotated[tuple[Finite, Finite, Finite, Finite], AfterValidator(_check_box)]
+
+
 class FaultsConfig(_Strict):
     odometry_error: NonNeg = 0.0
     wheel_radius_error: Annotated[float, Field(gt=-0.5, lt=0.5, allow_inf_nan=False)] = 0.0
@@ -181,6 +190,9 @@ class FaultsConfig(_Strict):
     push: PushConfig | None = None
     sonar_noise_m: NonNeg = 0.0
     kidnap: KidnapConfig | None = None
+    #: Boxes in the world that the map does not hold (a trolley left in the corridor),
+    #: ``[x_min, y_min, x_max, y_max]`` in world metres whatever ``units`` says.
+    obstacles: list[Box] = []
 
 
 class Scenario(_Strict):
@@ -306,6 +318,14 @@ def parse_scenario(raw: Any, *, source: str = "<memory>", base_dir: str | Path =
         key = _format_loc(loc) or "(top level)"
         value = err.get("input", _resolve_value(raw, loc))
         msg = err.get("msg", "invalid").replace("Value error, ", "")
+        if err.get("type") == "missing" and loc and isinstance(loc[-1], int):
+            # a tuple too short: name the tuple and how many it takes, not its missing slot
+            loc = loc[:-1]
+            while loc and not isinstance(loc[-1], int) and str(loc[-1]) in ("tuple", "list"):
+                loc = loc[:-1]
+            key = _format_loc(loc) or "(top level)"
+            value = _resolve_value(raw, tuple(p for p in loc if not str(p).startswith(("function-", "tuple", "list"))))
+            msg = f"too few items: item [{err['loc'][-1]}] is missing"
         shown = repr(value)
         if len(shown) > 60:
             shown = shown[:57] + "..."

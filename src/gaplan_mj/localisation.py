@@ -50,6 +50,9 @@ RELOC_TRUNCATE_M = 0.10
 #: to be driven on.
 LOST_FOR_S = 1.0
 SCALE_RANGE = (0.75, 1.25)
+#: An echo this much nearer than the map's wall (or 3 sigma, if more) is of something
+#: the map does not hold [m].
+UNMAPPED_MIN_M = 0.10
 
 
 def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np.ndarray, max_range_m: float):
@@ -136,6 +139,8 @@ class SonarEKF:
         self._resid: list[float] = []
         self.sonar_sigma_m = noise.sonar_sigma_m
         self.distrusted = np.zeros(len(self.m), bool)
+        #: Indices of the last sweep's echoes that no mapped wall explains (nearer).
+        self.unmapped = np.zeros(0, int)
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
 
@@ -241,6 +246,7 @@ class SonarEKF:
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
         n_expect = int(ok.sum())
+        self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
         if n_expect == 0:
             return 0
         rf = np.where(seen, r, 0.0)
@@ -251,6 +257,10 @@ class SonarEKF:
         Sd = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1) + R
         cand = ok.copy()
         ok &= nu * nu <= GATE_CHI2 * Sd
+        # echoes from nearer than any mapped wall (or where the map has none): something
+        # the map does not hold, if the filter knows where it is
+        near = z < rf - np.maximum(UNMAPPED_MIN_M, 3.0 * np.sqrt(Sd))
+        self.unmapped = np.flatnonzero((z > 0.0) & (~seen | ((r > 0.0) & near & (inc < self.n.max_incidence_rad))))
         # the sonars' noise as they show it: a robust spread (MAD) of the residuals that
         # passed the gate in the last sweeps, never below what the filter assumes and
         # capped. Only passing ones: a lost filter's wild residuals must not widen its gate
@@ -291,7 +301,7 @@ class SonarEKF:
         self.P = 0.5 * (P + P.T)
         return len(idx)
 
-    def sweep_cost(self, poses: np.ndarray) -> np.ndarray:
+    def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
         now at each of ``poses (C, 3)``: each past sweep is placed by the odometry's
         motion since it (dead reckoning is right over 0.1 s even when the pose is not)."""
@@ -306,6 +316,7 @@ class SonarEKF:
         cost = np.empty(len(poses))
         trunc = RELOC_TRUNCATE_M**2
         boxes = self._boxes_near(cur[0], cur[1])
+        use = self.trusted().astype(float)
         for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
             P = poses[a:a + 256]
             c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
@@ -320,9 +331,22 @@ class SonarEKF:
             r = r.reshape(ox.shape)
             zz = np.broadcast_to(Z[None], r.shape)
             seen, echo = np.isfinite(r), zz > 0.0
-            res = np.where(seen & echo, np.minimum((zz - np.where(seen, r, 0.0)) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
-            cost[a:a + 256] = res.sum(axis=(1, 2))
+            rr_ = np.where(seen, r, 0.0)
+            res = np.where(seen & echo, np.minimum((zz - rr_) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
+            if short_weight != 1.0:
+                # an echo nearer than the map's wall, or where the map has none, may be
+                # something the map does not hold; one from beyond a wall cannot be
+                res = res * np.where(echo & (~seen | (zz < rr_)), short_weight, 1.0)
+            cost[a:a + 256] = (res * use).sum(axis=(1, 2))
         return cost
+
+    def trusted(self) -> np.ndarray:
+        """``(8,)`` the sonars relocalisation matches: all but the distrusted ones (which
+        see what the map does not hold: a box left in the corridor, the floor), unless
+        that would leave fewer than half — a filter that distrusts most of its sonars
+        is lost, not looking at obstacles."""
+        keep = ~self.distrusted
+        return keep if 2 * int(keep.sum()) >= len(keep) else np.ones(len(keep), bool)
 
     def sweeps_at_rest(self, n: int) -> bool:
         """Whether the last ``n`` stored sweeps were taken without moving (2 mm, 2 mrad)."""
@@ -331,12 +355,16 @@ class SonarEKF:
         p = np.array([q for q, _ in self._sweeps[-n:]])
         return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
 
-    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6) -> bool:
+    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0) -> bool:
         """Search poses within ``reach`` of the estimate for the one that best explains
         the last sweeps (a 0.1 m x 0.1 rad grid, then a 0.025 one around its best few);
         move there if it is much better than where the filter is. Returns whether the
         filter now knows where it is: it moved, or where it was explains the sweeps.
-        ``relocalisations`` counts the moves."""
+        ``relocalisations`` counts the moves. With ``short_weight`` < 1, for a filter
+        that was tracking when it stopped, the pose it has is confirmed if it explains
+        the sweeps with echoes nearer than the map says costing only that share (a
+        robot held up by something the map does not hold sees it in most of its front
+        sonars)."""
         if len(self._sweeps) < RELOC_SWEEPS:
             return False
         here = np.array(self.pose)
@@ -355,8 +383,14 @@ class SonarEKF:
         best = fine[int(np.argmin(self.sweep_cost(fine)))]
         c_best, c_here = self.sweep_cost(np.stack([best, here]))
         self.lost_ticks = 0
-        n_rays = sum(int((z > 0).sum()) for _, z in self._sweeps)
+        n_rays = sum(int(((z > 0) & self.trusted()).sum()) for _, z in self._sweeps)
         good = n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2  # 3 cm a ray, four outliers
+        if short_weight != 1.0 and self.sweep_cost(here[None], short_weight)[0] <= good:
+            # a filter that was tracking, stopped by something the map does not hold:
+            # where it is explains every echo but the nearer ones. The search is not
+            # asked, as it would "explain" the obstacle by a wall somewhere else
+            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+            return True
         if c_here <= good and c_best > 0.25 * c_here:
             # where the filter is already explains the sweeps (it was rejecting them for
             # its tight gate, e.g. pressed against a wall): it is not lost

@@ -15,10 +15,11 @@ from .maps import FREE, OCCUPIED  # noqa: E402
 
 
 def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driven_xy=None, title: str = "",
-             replans=()) -> None:
+             replans=(), unmapped_xyxy_m=()) -> None:
     """Map, the final population ghosted, the best control polygon, the smoothed path,
     any paths replanned mid-run ``[(t_s, (K, 2)), ...]``, the driven trajectory if any,
-    start and goal. Axes in metres."""
+    boxes the map does not hold ``(K, 4)`` (``faults.obstacles``), start and goal. Axes
+    in metres."""
     occ = grid.occupancy
     img = np.full(occ.shape, 0.75)
     img[occ == FREE] = 1.0
@@ -27,6 +28,9 @@ def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driv
     w, h = grid.size_m
     fig, ax = plt.subplots(figsize=(6.4, 6.4 * min(max(h / w, 0.4), 1.6)), dpi=110)
     ax.imshow(img, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(ox, ox + w, oy, oy + h), interpolation="nearest")
+    for k, (x0, y0, x1, y1) in enumerate(np.asarray(unmapped_xyxy_m, float).reshape(-1, 4)):
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="#e68028", alpha=0.9,
+                                   label="not in the map" if k == 0 else None))
     if population_xy is not None:
         for p in population_xy:
             ax.plot(p[:, 0], p[:, 1], color="0.55", lw=0.5, alpha=0.35)

@@ -140,13 +140,20 @@ class Recorder:
         rec.log("config/scenario", rr.TextDocument(scenario_text, media_type="text/plain"), static=True)
         rec.log("config/resolved", rr.TextDocument(resolved_yaml, media_type="text/plain"), static=True)
 
-    def log_walls(self, walls_xyxy_m: np.ndarray, height_m: float) -> None:
-        w = np.asarray(walls_xyxy_m, float)
-        if len(w) == 0:
-            return
-        centres = np.column_stack([0.5 * (w[:, 0] + w[:, 2]), 0.5 * (w[:, 1] + w[:, 3]), np.full(len(w), 0.5 * height_m)])
-        half = np.column_stack([0.5 * (w[:, 2] - w[:, 0]), 0.5 * (w[:, 3] - w[:, 1]), np.full(len(w), 0.5 * height_m)])
-        self.rec.log("world/walls", rr.Boxes3D(centers=centres, half_sizes=half, colors=[115, 120, 128], fill_mode="solid"), static=True)
+    def log_walls(self, walls_xyxy_m: np.ndarray, height_m: float, unmapped_xyxy_m=()) -> None:
+        """The scene's wall boxes; boxes the map does not hold (``faults.obstacles``)
+        in orange, in 3-D and on the top view."""
+        for path, boxes, colour in (("world/walls", walls_xyxy_m, [115, 120, 128]), ("world/unmapped", unmapped_xyxy_m, [230, 128, 40])):
+            w = np.asarray(boxes, float).reshape(-1, 4)
+            if len(w) == 0:
+                continue
+            centres = np.column_stack([0.5 * (w[:, 0] + w[:, 2]), 0.5 * (w[:, 1] + w[:, 3]), np.full(len(w), 0.5 * height_m)])
+            half = np.column_stack([0.5 * (w[:, 2] - w[:, 0]), 0.5 * (w[:, 3] - w[:, 1]), np.full(len(w), 0.5 * height_m)])
+            self.rec.log(path, rr.Boxes3D(centers=centres, half_sizes=half, colors=colour, fill_mode="solid"), static=True)
+        u = np.asarray(unmapped_xyxy_m, float).reshape(-1, 4)
+        if len(u):
+            lo, hi = self.px(u[:, 0:2]), self.px(u[:, 2:4])
+            self.rec.log("top/unmapped", rr.Boxes2D(mins=np.minimum(lo, hi), sizes=np.abs(hi - lo), colors=[230, 128, 40], radii=0.8), static=True)
 
     # ------------------------------------------------------------ plan
 

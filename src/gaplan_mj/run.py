@@ -138,17 +138,15 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
             pr = _population_sorted(problem, pr, scn.planner)
             rec.log_plan(pr, _sampler(problem, pr.n_waypoints, pr.degree))
         if pr.feasible:
-            from .scene import WALL_HEIGHT_M, build_scene
-            from .sim import limits_from, simulate, start_yaw
+            from .scene import WALL_HEIGHT_M
+            from .sim import limits_from, simulate, start_yaw, world_scene
             from .trajectory import profile
 
             prof = profile(pr.path_xy_m, limits_from(scn.controller))
             yaw0 = start_yaw(scn, prof)
-            f = scn.faults
-            scene = build_scene(grid, prof.xy_m[0], yaw0, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
-                                left_wheel_radius_scale=1.0 + f.wheel_radius_error)
+            scene = world_scene(scn, grid, prof.xy_m[0], yaw0)
             if rec is not None:
-                rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M)
+                rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=scn.faults.obstacles)
             if opts.export_mjcf is not None:
                 opts.export_mjcf.parent.mkdir(parents=True, exist_ok=True)
                 opts.export_mjcf.write_text(scene.to_xml())
@@ -254,7 +252,7 @@ def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: P
     driven = sim.log.true_pose[:, :2] if sim is not None and sim.log is not None else None
     title = f"{scn.name}: length {pr.length_m:.2f} m, fitness {pr.fitness:.1f} cells, {pr.generations} generations, {pr.evaluations} evaluations"
     plan_png(p1, problem.grid, pr, problem.start_xy_m, problem.goal_xy_m, pop, driven, title,
-             replans=sim.replans if sim is not None else ())
+             replans=sim.replans if sim is not None else (), unmapped_xyxy_m=scn.faults.obstacles)
     convergence_png(p2, pr.history, f"{scn.name} ({scn.planner.preset} preset, seed {scn.planner.seed})")
     return [p1, p2]
 

@@ -76,6 +76,7 @@ def build_scene(
     timestep_s: float = 0.002,
     floor_friction: float | None = None,
     left_wheel_radius_scale: float = 1.0,
+    obstacles_xyxy_m=(),
 ) -> Scene:
     """Compile the map and the robot into one MuJoCo model.
 
@@ -86,6 +87,10 @@ def build_scene(
         timestep_s: Physics timestep in [s].
         floor_friction: Sliding friction of wheels on the floor (None: the model's).
         left_wheel_radius_scale: True left wheel radius over nominal (a fault).
+        obstacles_xyxy_m: ``(K, 4)`` boxes ``x0, y0, x1, y1`` [m] in the world but not in
+            the map (a fault): part of the ``walls`` body, so touching one is a
+            collision, but not in ``Scene.walls_xyxy_m``, the map's walls the
+            localisation knows.
     """
     spec = mujoco.MjSpec.from_file(str(robot_model_path()))
     spec.modelname = "gaplan_scene"
@@ -98,6 +103,7 @@ def build_scene(
     spec.stat.extent = float(max(size.max(), 1.0))
     spec.add_material(name="floor_grey", rgba=[0.82, 0.82, 0.8, 1.0])
     spec.add_material(name="wall_grey", rgba=[0.45, 0.47, 0.5, 1.0])
+    spec.add_material(name="unmapped_orange", rgba=[0.9, 0.5, 0.15, 1.0])
     half = 0.5 * size + 1.0
     floor = wb.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[float(half[0]), float(half[1]), 0.05],
@@ -115,6 +121,13 @@ def build_scene(
             name=f"wall_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
             pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material="wall_grey",
+            contype=1, conaffinity=1, group=0,
+        )
+    for i, (x0, y0, x1, y1) in enumerate(np.asarray(obstacles_xyxy_m, float).reshape(-1, 4).tolist()):
+        walls.add_geom(
+            name=f"unmapped_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
+            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material="unmapped_orange",
             contype=1, conaffinity=1, group=0,
         )
     base = spec.body("base")

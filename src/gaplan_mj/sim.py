@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
@@ -122,17 +123,26 @@ def _inverse(a):
     return -c * a[0] - s_ * a[1], s_ * a[0] - c * a[1], -a[2]
 
 
-#: The speed guard: echoes whose hit point lies in the corridor the body sweeps
-#: driving straight on (half-width plus a margin) count; the robot keeps a gap it can
-#: stop within, plus the 20 ms a sweep is old at full speed [m].
+#: The speed guard. A sonar's echo says something lies at that range somewhere in its
+#: 30 degree cone, not on its axis: an echo counts if any point of its arc lies in the
+#: corridor the body sweeps driving straight on (half-width plus a margin). The robot
+#: keeps a gap it can stop within at half its deceleration, after GUARD_LATENCY_S of
+#: driving on (a sweep's age, the wheels' lag), plus a buffer [m].
 GUARD_SONARS = (1, 2, 3, 4)
 GUARD_HALF_WIDTH_M = 0.14 + 0.03
 GUARD_FRONT_M = 0.16
 GUARD_BUFFER_M = 0.03
+GUARD_LATENCY_S = 0.1
+GUARD_DECEL_SHARE = 0.5
+SONAR_HALF_CONE_RAD = math.radians(15.0)
 #: Stopped because lost, the robot searches this far ([m], [rad]) once it has this many
 #: sweeps taken at rest.
 RELOC_WIDE = (1.0, math.pi)
 RELOC_WIDE_SWEEPS = 5
+#: ... where, if the filter was tracking when the robot stopped, an echo nearer than
+#: the map says costs this share (it may be of something the map does not hold, like
+#: what stopped the robot).
+RELOC_WIDE_SHORT_WEIGHT = 0.1
 #: Wheel slip: sweeps compared (0.2 s), the travel mismatch that counts, the least
 #: travel it is judged on [m], and how the profile is slowed (factor, floor).
 SLIP_WINDOW = 10
@@ -150,6 +160,39 @@ DOUBT_W_RADPS = 0.3
 COLLISION_GAP_S = 0.5
 #: The guard holding the robot still this long counts as being stuck: stop and replan.
 GUARD_STUCK_S = 2.0
+#: Slowed by the guard below this [m/s] while more than this share of
+#: ``replan_distance`` off the path for this long [s]: the robot follows a wall, not
+#: its path, and stops to replan.
+GUARD_SLOW_MPS = 0.05
+GUARD_OFF_PATH_SHARE = 0.5
+GUARD_OFF_PATH_S = 0.5
+#: Echoes of what the map does not hold are kept this long for a replan [s].
+UNMAPPED_WINDOW_S = 4.0
+
+
+def guard_arcs(mounts: np.ndarray, n: int = 7) -> list[tuple[int, list[tuple[float, float, float, float]]]]:
+    """Per guard sonar, ``n`` rays across its cone as ``(mount x, mount y, cos, sin)``
+    in the robot frame."""
+    out = []
+    for i in GUARD_SONARS:
+        mx, my, ma = (float(v) for v in mounts[i])
+        out.append((i, [(mx, my, math.cos(a), math.sin(a)) for a in np.linspace(ma - SONAR_HALF_CONE_RAD, ma + SONAR_HALF_CONE_RAD, n)]))
+    return out
+
+
+def guard_gap(ranges_m, arcs) -> float:
+    """How far ahead of the body's front [m] the nearest echo of the guard sonars may
+    lie in the corridor it sweeps driving straight on (inf: nothing there)."""
+    ahead = math.inf
+    for i, rays in arcs:
+        r = float(ranges_m[i])
+        if r < 0:
+            continue
+        for mx, my, c, s_ in rays:
+            hx, hy = mx + r * c, my + r * s_
+            if hx > 0.0 and abs(hy) < GUARD_HALF_WIDTH_M and hx - GUARD_FRONT_M < ahead:
+                ahead = hx - GUARD_FRONT_M
+    return ahead
 
 
 def _set_down(cspace: CSpace, x: float, y: float) -> tuple[float, float]:
@@ -164,6 +207,14 @@ def _set_down(cspace: CSpace, x: float, y: float) -> tuple[float, float]:
     cand = (np.array([x, y])[None, None] + r[:, None, None] * np.stack([np.cos(a), np.sin(a)], -1)[None]).reshape(-1, 2)
     ok = np.flatnonzero(cspace.clearance(cand) >= need)
     return (float(cand[ok[0], 0]), float(cand[ok[0], 1])) if len(ok) else (x, y)
+
+
+def world_scene(scn: Scenario, grid, start_xy_m, yaw_rad: float) -> Scene:
+    """The scene the robot drives in: the map's walls, and the faults that live in the
+    world (the true left wheel, the floor's friction, boxes the map does not hold)."""
+    f = scn.faults
+    return build_scene(grid, start_xy_m, yaw_rad, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
+                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=f.obstacles)
 
 
 def simulate(
@@ -207,8 +258,7 @@ def simulate(
     start = prof.xy_m[0]
     f = scn.faults
     if scene is None:
-        scene = build_scene(cspace.grid, start, yaw0, timestep_s=s.timestep, floor_friction=f.floor_friction,
-                            left_wheel_radius_scale=1.0 + f.wheel_radius_error)
+        scene = world_scene(scn, cspace.grid, start, yaw0)
     m = scene.model
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -230,8 +280,7 @@ def simulate(
     k_d, k_th = (1.0 + rng.uniform(-e, e), 1.0 + rng.uniform(-e, e)) if e > 0 else (1.0, 1.0)
     odom = Odometry((start[0], start[1], yaw0), WHEEL_RADIUS_M, TRACK_M, TICK_M, scale_dist=k_d, scale_rot=k_th)
     mounts = sonar_poses(m)
-    mx_s, my_s = mounts[:, 0].tolist(), mounts[:, 1].tolist()
-    cos_s, sin_s = np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()
+    arcs = guard_arcs(mounts)
     ekf = None
     if c.localisation == "sonar" and c.pose_source != "truth":
         from .localisation import SonarEKF
@@ -275,7 +324,10 @@ def simulate(
     v_cap = math.inf
     w_cap = math.inf
     guard_held_s = 0.0
+    guard_off_s = 0.0
     guard_stops = 0
+    held_by_unmapped = False
+    unmapped: deque[tuple[float, float, float]] = deque()  # (t [s], x [m], y [m]) of echoes no mapped wall explains
     gx, gy = float(goal_xy_m[0]), float(goal_xy_m[1])
     # The robot aims at half the tolerance by its own belief, so that a little odometry
     # drift does not leave it outside the tolerance in truth, which is what is judged.
@@ -369,6 +421,15 @@ def simulate(
                     ekf.update(sonar)
                     corr = _compose(ekf.pose, _inverse(odom.pose))
                     pose = ekf.pose
+                    if len(ekf.unmapped) and not ekf.lost_for:
+                        # echoes of what the map does not hold, placed by a pose the
+                        # filter vouches for: what a replan should go round
+                        cp, sp = math.cos(pose[2]), math.sin(pose[2])
+                        for i in ekf.unmapped.tolist():
+                            bx, by = mounts[i, 0] + sonar[i] * math.cos(mounts[i, 2]), mounts[i, 1] + sonar[i] * math.sin(mounts[i, 2])
+                            unmapped.append((t, pose[0] + cp * bx - sp * by, pose[1] + sp * bx + cp * by))
+                        while unmapped[0][0] < t - UNMAPPED_WINDOW_S:
+                            unmapped.popleft()
                     # in doubt (the sweeps have disagreed for 0.1 s and a nearby pose does
                     # not explain them), creep until it agrees again or gives up
                     w_cap = DOUBT_W_RADPS if ekf.lost_for >= LOST_TICKS else math.inf
@@ -407,14 +468,9 @@ def simulate(
                             events.append(f"localisation: {why} at t = {t:.2f} s: stopping")
                 gyro_acc = 0.0
                 if guard:
-                    ahead = math.inf
-                    for i in GUARD_SONARS:
-                        r = sonar[i]
-                        if r >= 0:
-                            hx, hy = mx_s[i] + r * cos_s[i], my_s[i] + r * sin_s[i]
-                            if hx > 0.0 and abs(hy) < GUARD_HALF_WIDTH_M:
-                                ahead = min(ahead, hx - GUARD_FRONT_M)
-                    v_cap = math.sqrt(2.0 * lim.decel * max(0.0, ahead - GUARD_BUFFER_M))
+                    ahead = guard_gap(sonar, arcs)
+                    gap = ahead - GUARD_BUFFER_M - abs(v) * GUARD_LATENCY_S
+                    v_cap = math.sqrt(2.0 * GUARD_DECEL_SHARE * lim.decel * max(0.0, gap))
                 else:
                     v_cap = math.inf
                 if w_cap < math.inf:
@@ -425,9 +481,23 @@ def simulate(
                         if guard_held_s >= GUARD_STUCK_S:
                             stopping = True
                             guard_stops += 1
+                            held_by_unmapped = True
                             events.append(f"sonar guard: a wall {ahead:.3f} m ahead held the robot for {guard_held_s:.1f} s at t = {t:.2f} s: stopping")
                     else:
                         guard_held_s = 0.0
+                    # held up while well off its path, the robot is not following the
+                    # path any more but a wall: stop and plan again from here, rather than
+                    # steering back along the wall
+                    if v_cap < GUARD_SLOW_MPS and abs(cmd.crosstrack) > GUARD_OFF_PATH_SHARE * replan_d and not stopping:
+                        guard_off_s += every * dt
+                        if guard_off_s >= GUARD_OFF_PATH_S:
+                            stopping = True
+                            guard_stops += 1
+                            held_by_unmapped = True
+                            events.append(f"sonar guard: a wall {ahead:.3f} m ahead held the robot {abs(cmd.crosstrack):.3f} m off "
+                                          f"its path for {guard_off_s:.1f} s at t = {t:.2f} s: stopping")
+                    else:
+                        guard_off_s = 0.0
                 pe = math.hypot(pose[0] - tx, pose[1] - ty)
                 if pe > pe_max:
                     pe_max = pe
@@ -471,7 +541,7 @@ def simulate(
                     if not ekf.sweeps_at_rest(RELOC_WIDE_SWEEPS) and t - still_since < 1.0:
                         continue  # let the sweeps of the robot at rest come in
                     moved = ekf.relocalisations
-                    if ekf.relocalise(*RELOC_WIDE):
+                    if ekf.relocalise(*RELOC_WIDE, short_weight=RELOC_WIDE_SHORT_WEIGHT if lost is None else 1.0):
                         corr = _compose(ekf.pose, _inverse(odom.pose))
                         pose = ekf.pose
                         if lost is not None or ekf.relocalisations > moved:
@@ -485,7 +555,15 @@ def simulate(
                         events.append(f"stopped at t = {t:.2f} s after {n_replans} replans (max_replans {c.max_replans})")
                     break
                 n_replans += 1
-                new = replan(pose)
+                if held_by_unmapped and unmapped:
+                    # held up by something the map does not hold: plan round what the
+                    # sonars saw of it
+                    seen = np.array([(x, y) for tt, x, y in unmapped if tt >= t - UNMAPPED_WINDOW_S])
+                    events.append(f"replan {n_replans}: marking {len(seen)} sonar echoes of something the map does not hold")
+                    new = replan(pose, seen)
+                else:
+                    new = replan(pose)
+                held_by_unmapped = False
                 if new is None or len(new) < 2:
                     events.append(f"replan {n_replans} from ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s found no feasible path: stopped")
                     break
@@ -496,7 +574,7 @@ def simulate(
                 replans.append((t, prof.xy_m.copy()))
                 events.append(f"replan {n_replans} from ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s: {prof.s_m[-1]:.2f} m to the goal")
                 stopping = False
-                guard_held_s = 0.0
+                guard_held_s = guard_off_s = 0.0
                 continue
             if ctrl.ghost.done and not stopping:
                 bx, by, _ = pose
