@@ -7,7 +7,9 @@ with dead reckoning alone (`controller.localisation: none`).
 The first magnitude of each fault is the robustness issue's (MobileSim's odometry error
 0.0075, left wheel radius +-5 %, floor friction 0.3, a 2 N s shove at 5 s, sonar noise
 0.02 m); the others are beyond it, to show where the margin ends, and the kidnapped
-robot (carried elsewhere at rest) is the classic test of a localiser. Prints a Markdown table
+robot (carried elsewhere at rest) is the classic test of a localiser; a box the map does
+not hold, placed on each scenario's planned path, tests the guard and replanning round
+what the sonars saw. Prints a Markdown table
 (one cell per fault and configuration: how many of s1-s3 reached the goal, and how many
 runs touched a wall).
 """
@@ -38,6 +40,18 @@ FAULTS: dict[str, list[tuple[str, str]]] = {
     "kidnap at 5 s (dx m, dy m, dyaw deg)": [(o, f"faults.kidnap={{time_s: 5.0, offset: [{o}]}}")
                                              for o in ("0.5, 0, 90", "0, 0.5, -90", "-0.4, 0.4, 180")],
 }
+#: Where the default plan (seed 1) of each scenario is 30, 50 and 70 % of the way along.
+ALONG = {"s1": {30: (4.48, 2.11), 50: (6.04, 2.80), 70: (6.13, 4.45)},
+         "s2": {30: (4.24, 7.27), 50: (5.33, 8.82), 70: (6.50, 10.30)},
+         "s3": {30: (3.70, 7.48), 50: (4.60, 8.30), 70: (3.40, 9.03)}}
+
+
+def box_on_path(pct: int, half_m: float = 0.2) -> dict[str, str]:
+    return {name: f"faults.obstacles=[[{x - half_m}, {y - half_m}, {x + half_m}, {y + half_m}]]"
+            for name, at in ALONG.items() for x, y in [at[pct]]}
+
+
+FAULTS["0.4 m box not in the map, on the path"] = [(f"{pct} % along", box_on_path(pct)) for pct in (30, 50, 70)]
 CONFIGS = {"sonar": [], "none": ["controller.localisation=none"]}
 
 
@@ -54,7 +68,8 @@ def main():
             for cfg, extra in CONFIGS.items():
                 reached = touched = 0
                 for name in ("s1", "s2", "s3"):
-                    scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", [o for o in (over, *extra) if o])
+                    this = over[name] if isinstance(over, dict) else over
+                    scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", [o for o in (this, *extra) if o])
                     _, _, r = plan_and_drive(scn)
                     res.setdefault(f"{fault} {level}", {}).setdefault(cfg, {})[name] = {
                         "status": r.status, "collisions": r.collisions, "final_distance_m": round(r.final_distance_m, 4),
