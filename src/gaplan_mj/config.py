@@ -319,13 +319,9 @@ def parse_scenario(raw: Any, *, source: str = "<memory>", base_dir: str | Path =
         value = err.get("input", _resolve_value(raw, loc))
         msg = err.get("msg", "invalid").replace("Value error, ", "")
         if err.get("type") == "missing" and loc and isinstance(loc[-1], int):
-            # a tuple too short: name the tuple and how many it takes, not its missing slot
-            loc = loc[:-1]
-            while loc and not isinstance(loc[-1], int) and str(loc[-1]) in ("tuple", "list"):
-                loc = loc[:-1]
-            key = _format_loc(loc) or "(top level)"
-            value = _resolve_value(raw, tuple(p for p in loc if not str(p).startswith(("function-", "tuple", "list"))))
-            msg = f"too few items: item [{err['loc'][-1]}] is missing"
+            # a tuple too short (its input is the whole tuple): name it, not its missing slot
+            key = _format_loc(loc[:-1]) or "(top level)"
+            msg = f"too few items: item [{loc[-1]}] is missing"
         shown = repr(value)
         if len(shown) > 60:
             shown = shown[:57] + "..."

@@ -383,7 +383,8 @@ class SonarEKF:
         best = fine[int(np.argmin(self.sweep_cost(fine)))]
         c_best, c_here = self.sweep_cost(np.stack([best, here]))
         self.lost_ticks = 0
-        n_rays = sum(int(((z > 0) & self.trusted()).sum()) for _, z in self._sweeps)
+        trusted = self.trusted()
+        n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)
         good = n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2  # 3 cm a ray, four outliers
         if short_weight != 1.0 and self.sweep_cost(here[None], short_weight)[0] <= good:
             # a filter that was tracking, stopped by something the map does not hold:

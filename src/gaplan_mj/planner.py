@@ -512,7 +512,7 @@ def mark_seen(grid: OccupancyGrid, seen_xy_m: np.ndarray, min_echoes: int = SEEN
         new = cells[flat_occ[cells] != OCCUPIED]
         flat_occ[new] = OCCUPIED
         if len(new):
-            return replace(grid, occupancy=occ, meta={**grid.meta, "seen_cells": int(len(new))}), int(len(new))
+            return replace(grid, occupancy=occ), int(len(new))
     return grid, 0
 
 

@@ -116,20 +116,18 @@ def build_scene(
     rects = merge_rectangles(grid.blocked)
     h = grid.resolution_m
     xyxy = np.column_stack([lo[0] + rects[:, 0] * h, lo[1] + rects[:, 1] * h, lo[0] + rects[:, 2] * h, lo[1] + rects[:, 3] * h])
-    for i, (x0, y0, x1, y1) in enumerate(xyxy.tolist()):
+    def add_box(name, x0, y0, x1, y1, material):
         walls.add_geom(
-            name=f"wall_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
-            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material="wall_grey",
+            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material=material,
             contype=1, conaffinity=1, group=0,
         )
-    for i, (x0, y0, x1, y1) in enumerate(np.asarray(obstacles_xyxy_m, float).reshape(-1, 4).tolist()):
-        walls.add_geom(
-            name=f"unmapped_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
-            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material="unmapped_orange",
-            contype=1, conaffinity=1, group=0,
-        )
+
+    for i, box in enumerate(xyxy.tolist()):
+        add_box(f"wall_{i}", *box, "wall_grey")
+    for i, box in enumerate(np.asarray(obstacles_xyxy_m, float).reshape(-1, 4).tolist()):
+        add_box(f"unmapped_{i}", *box, "unmapped_orange")
     base = spec.body("base")
     base.pos = [float(start_xy_m[0]), float(start_xy_m[1]), 0.05]
     base.quat = [math.cos(0.5 * start_yaw_rad), 0.0, 0.0, math.sin(0.5 * start_yaw_rad)]

@@ -281,6 +281,7 @@ def simulate(
     odom = Odometry((start[0], start[1], yaw0), WHEEL_RADIUS_M, TRACK_M, TICK_M, scale_dist=k_d, scale_rot=k_th)
     mounts = sonar_poses(m)
     arcs = guard_arcs(mounts)
+    mount_cos, mount_sin = np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()
     ekf = None
     if c.localisation == "sonar" and c.pose_source != "truth":
         from .localisation import SonarEKF
@@ -326,7 +327,7 @@ def simulate(
     guard_held_s = 0.0
     guard_off_s = 0.0
     guard_stops = 0
-    held_by_unmapped = False
+    held_by_guard = False  # the last stop was the guard's: its replan marks what the sonars saw
     unmapped: deque[tuple[float, float, float]] = deque()  # (t [s], x [m], y [m]) of echoes no mapped wall explains
     gx, gy = float(goal_xy_m[0]), float(goal_xy_m[1])
     # The robot aims at half the tolerance by its own belief, so that a little odometry
@@ -426,7 +427,7 @@ def simulate(
                         # filter vouches for: what a replan should go round
                         cp, sp = math.cos(pose[2]), math.sin(pose[2])
                         for i in ekf.unmapped.tolist():
-                            bx, by = mounts[i, 0] + sonar[i] * math.cos(mounts[i, 2]), mounts[i, 1] + sonar[i] * math.sin(mounts[i, 2])
+                            bx, by = mounts[i, 0] + sonar[i] * mount_cos[i], mounts[i, 1] + sonar[i] * mount_sin[i]
                             unmapped.append((t, pose[0] + cp * bx - sp * by, pose[1] + sp * bx + cp * by))
                         while unmapped[0][0] < t - UNMAPPED_WINDOW_S:
                             unmapped.popleft()
@@ -476,13 +477,11 @@ def simulate(
                 if w_cap < math.inf:
                     v_cap = min(v_cap, DOUBT_V_MPS)
                 if guard:
+                    held = None
                     if v_cap < 0.02 and not stopping and not ctrl.ghost.done:
                         guard_held_s += every * dt
                         if guard_held_s >= GUARD_STUCK_S:
-                            stopping = True
-                            guard_stops += 1
-                            held_by_unmapped = True
-                            events.append(f"sonar guard: a wall {ahead:.3f} m ahead held the robot for {guard_held_s:.1f} s at t = {t:.2f} s: stopping")
+                            held = f"for {guard_held_s:.1f} s"
                     else:
                         guard_held_s = 0.0
                     # held up while well off its path, the robot is not following the
@@ -490,14 +489,15 @@ def simulate(
                     # steering back along the wall
                     if v_cap < GUARD_SLOW_MPS and abs(cmd.crosstrack) > GUARD_OFF_PATH_SHARE * replan_d and not stopping:
                         guard_off_s += every * dt
-                        if guard_off_s >= GUARD_OFF_PATH_S:
-                            stopping = True
-                            guard_stops += 1
-                            held_by_unmapped = True
-                            events.append(f"sonar guard: a wall {ahead:.3f} m ahead held the robot {abs(cmd.crosstrack):.3f} m off "
-                                          f"its path for {guard_off_s:.1f} s at t = {t:.2f} s: stopping")
+                        if held is None and guard_off_s >= GUARD_OFF_PATH_S:
+                            held = f"{abs(cmd.crosstrack):.3f} m off its path for {guard_off_s:.1f} s"
                     else:
                         guard_off_s = 0.0
+                    if held is not None:
+                        stopping = True
+                        guard_stops += 1
+                        held_by_guard = True
+                        events.append(f"sonar guard: a wall {ahead:.3f} m ahead held the robot {held} at t = {t:.2f} s: stopping")
                 pe = math.hypot(pose[0] - tx, pose[1] - ty)
                 if pe > pe_max:
                     pe_max = pe
@@ -555,15 +555,15 @@ def simulate(
                         events.append(f"stopped at t = {t:.2f} s after {n_replans} replans (max_replans {c.max_replans})")
                     break
                 n_replans += 1
-                if held_by_unmapped and unmapped:
-                    # held up by something the map does not hold: plan round what the
-                    # sonars saw of it
+                if held_by_guard and unmapped:
+                    # held up by the guard, by something the map may not hold: plan round
+                    # what the sonars saw nearer than the map's walls
                     seen = np.array([(x, y) for tt, x, y in unmapped if tt >= t - UNMAPPED_WINDOW_S])
                     events.append(f"replan {n_replans}: marking {len(seen)} sonar echoes of something the map does not hold")
                     new = replan(pose, seen)
                 else:
                     new = replan(pose)
-                held_by_unmapped = False
+                held_by_guard = False
                 if new is None or len(new) < 2:
                     events.append(f"replan {n_replans} from ({pose[0]:.3f}, {pose[1]:.3f}) m at t = {t:.2f} s found no feasible path: stopped")
                     break
