@@ -250,6 +250,51 @@ class CSpace:
         d[in_block] = 0.0
         return d
 
+    def clearance_exact(self, xy_m: np.ndarray) -> np.ndarray:
+        """Exact distance [m] from each point ``(N, 2)`` to the nearest blocked square
+        (or the outside), 0 inside them: ``(N,)`` float64.
+
+        The four nearest boundary squares by centre give an upper bound ``u``; the true
+        nearest square has its centre within ``u + h / sqrt(2)``, so the squares whose
+        centres lie that close are all looked at (a 16-nearest query, and a ball query
+        for the rare points whose 16 do not reach that far)."""
+        p = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
+        if len(p) == 0:
+            return np.zeros(0)
+        h = self.resolution_m
+        k = int(min(16, len(self._centres)))
+        dc, idx = self._tree.query(p, k=k, workers=-1)
+        dc, idx = dc.reshape(len(p), -1), idx.reshape(len(p), -1)
+        e = np.maximum(np.abs(p[:, None, :] - self._centres[idx]) - 0.5 * h, 0.0)
+        d = np.sqrt((e * e).sum(axis=2)).min(axis=1)
+        reach = d + h / math.sqrt(2.0)
+        short = np.flatnonzero((dc[:, -1] <= reach) & (k < len(self._centres)))
+        for i in short:  # rare: a point among many boundary squares
+            near = self._centres[self._tree.query_ball_point(p[i], reach[i] + 1e-9)]
+            e1 = np.maximum(np.abs(p[i] - near) - 0.5 * h, 0.0)
+            d[i] = min(d[i], float(np.sqrt((e1 * e1).sum(axis=1)).min()))
+        cell = np.floor((p - self._origin_pad) / h).astype(np.intp)
+        bh, bw = self._blocked_pad.shape
+        inside = (cell[:, 0] >= 0) & (cell[:, 0] < bw) & (cell[:, 1] >= 0) & (cell[:, 1] < bh)
+        in_block = np.ones(len(p), bool)
+        in_block[inside] = self._blocked_pad[cell[inside, 1], cell[inside, 0]]
+        d[in_block] = 0.0
+        return d
+
+    @property
+    def blocked_padded(self) -> np.ndarray:
+        """``(H+2, W+2)`` bool: the blocked cells with one blocked ring for the outside,
+        row 0 at the bottom; cell ``(i, j)`` has its lower-left corner at
+        `origin_padded_m` ``+ (j, i) * resolution``. Read-only."""
+        v = self._blocked_pad.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def origin_padded_m(self) -> np.ndarray:
+        """World position [m] of the lower-left corner of `blocked_padded`."""
+        return self._origin_pad.copy()
+
     def lattice(self) -> tuple[np.ndarray, np.ndarray, float, int] | None:
         """For the dense representation: ``(field_flat [m], origin [m], node size [m],
         row length)`` so that a caller holding points already in lattice units can

@@ -1,0 +1,428 @@
+"""The exact shortest path of a disc among square cells: a tangent graph.
+
+A disc of radius ``rho`` is free where its centre keeps ``rho`` from every blocked cell
+square and from the map's outside. For the centre, each square grows by ``rho`` into a
+rounded square: straight edges, and arcs of radius ``rho`` about the square's corners.
+A shortest path among such obstacles is a taut string: straight segments tangent to
+those arcs, joined by pieces of the arcs (never touching a straight edge except along
+a tangent that runs on it). So the graph here has, as vertices, tangent points on the
+circles of radius ``rho`` about the *convex* corners of the blocked region (a lattice
+point with one blocked cell of four around it, or two diagonal ones) and, as edges,
+the free common tangents between circles, the free tangents from start and goal, and
+the free arcs between consecutive tangent points of a circle. Dijkstra on it gives the
+length; the path is its chain of segments and arcs.
+
+Error bound. Every test that could drop a truly free piece is made lenient, so the
+result is never longer than the true shortest length (a lower bound): a tangent point
+is kept if its exact clearance is within `EPS_M` of ``rho``; an arc if its samples
+every ``ARC_STEP_M`` along it are within ``ARC_STEP_M / 2`` (the clearance is
+1-Lipschitz); a segment if, after bisection down to ``SEG_STEP_M``, no sample lies
+nearer than ``rho - EPS_M`` and every piece longer than that is certified free by its
+ends' clearance. What the leniency can let through is a dip of at most about
+``ARC_STEP_M / 2`` below ``rho`` along an arc and ``SEG_STEP_M**2 / (8 rho)`` between
+segment samples: with the defaults, 2.5 mm and a few microns. Measured against
+closed-form cases (``tests/test_tangent.py``) the length is exact to 1e-9 relative.
+
+Cost. Candidate circles and tangents are pruned by an ellipse: with an upper bound
+``U`` on the length (a string-pulled lattice route), a piece of path that cannot lie
+on any start-goal path of length at most ``U`` is dropped. If the answer came out
+above ``U`` the pruning could have cut the optimum, so the search is redone without it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from .cspace import CSpace
+
+#: A tangent point is on the free boundary if its exact clearance is within this of rho [m].
+EPS_M = 1e-6
+#: Arc samples every this [m] of arc; a sample within half of it of rho counts as free.
+ARC_STEP_M = 0.005
+#: Segments are bisected down to pieces this long [m].
+SEG_STEP_M = 0.005
+#: Pairs of circles looked at per chunk (memory: ~ 40 floats each).
+PAIR_CHUNK = 400_000
+
+
+@dataclass(frozen=True)
+class ShortestPath:
+    """The shortest free path of the disc.
+
+    Attributes:
+        length_m: Its length [m]; ``inf`` when start and goal are not joined.
+        xy_m: ``(M, 2)`` the path, start to goal, arcs sampled every 1 cm [m].
+        radius_m: The disc radius it was found for [m].
+        circles: Convex-corner circles kept after pruning.
+        edges: Graph edges searched.
+        pruned: Whether the ellipse pruning was in force for the answer.
+    """
+
+    length_m: float
+    xy_m: np.ndarray
+    radius_m: float
+    circles: int
+    edges: int
+    pruned: bool
+
+
+class _Clearance:
+    """Lower and upper bounds of the clearance at points: the dense field +- its error
+    where there is one, the exact query otherwise (and wherever asked for)."""
+
+    def __init__(self, cs: CSpace):
+        self.cs = cs
+        self.dense = cs.representation == "dense"
+        self.err = cs.dense_error_m if self.dense else 0.0
+
+    def bounds(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.dense:
+            c = self.cs.clearance(p).astype(np.float64)
+            return c - self.err, c + self.err
+        c = self.cs.clearance_exact(p)
+        return c, c
+
+    def exact(self, p: np.ndarray) -> np.ndarray:
+        return self.cs.clearance_exact(p)
+
+
+def convex_corners(cs: CSpace) -> np.ndarray:
+    """World positions ``(K, 2)`` [m] of the convex corners of the blocked region
+    (the map's outside included): lattice points with exactly one blocked cell among
+    the four around them, or two diagonal ones."""
+    b = np.pad(cs.blocked_padded, 1, constant_values=True).astype(np.int8)
+    # index (i, j) here is the lattice point between cells b[i..i+1, j..j+1]: the
+    # lower-left corner of cell (i, j) of blocked_padded
+    ll, lr, ul, ur = b[:-1, :-1], b[:-1, 1:], b[1:, :-1], b[1:, 1:]
+    n = ll + lr + ul + ur
+    convex = (n == 1) | ((n == 2) & (ll == ur))
+    ii, jj = np.nonzero(convex)
+    return cs.origin_padded_m + np.column_stack([jj, ii]) * cs.resolution_m
+
+
+def _arc_masks(clr: _Clearance, centres: np.ndarray, rho: float) -> tuple[np.ndarray, int]:
+    """Free samples ``(K, n_ang)`` of each circle, at ``n_ang`` even angles."""
+    n_ang = max(16, int(math.ceil(2.0 * math.pi * rho / ARC_STEP_M)))
+    ang = np.arange(n_ang) * (2.0 * math.pi / n_ang)
+    u = np.column_stack([np.cos(ang), np.sin(ang)])
+    out = np.zeros((len(centres), n_ang), bool)
+    step = max(1, 2_000_000 // n_ang)
+    half = 0.5 * rho * (2.0 * math.pi / n_ang)
+    for k in range(0, len(centres), step):
+        pts = (centres[k : k + step, None, :] + rho * u[None]).reshape(-1, 2)
+        lo, hi = clr.bounds(pts)
+        ok = lo >= rho - half
+        amb = ~ok & (hi >= rho - half)
+        if amb.any():
+            ok[amb] = clr.exact(pts[amb]) >= rho - half
+        out[k : k + step] = ok.reshape(-1, n_ang)
+    return out, n_ang
+
+
+def segments_free(clr: _Clearance, a: np.ndarray, b: np.ndarray, rho: float) -> np.ndarray:
+    """``(N,)`` bool: the segments ``a[i] -> b[i]`` (``(N, 2)`` [m]) keep clearance
+    ``rho`` (leniently, see the module's error bound). Bisection: a piece is certified
+    when its ends' clearance exceeds rho by half its length, refuted by a sample nearer
+    than rho, and otherwise split, down to `SEG_STEP_M`."""
+    n = len(a)
+    ok = np.ones(n, bool)
+    if n == 0:
+        return ok
+    d = b - a
+    L = np.linalg.norm(d, axis=1)
+    # coarse samples first: one nearer than rho refutes a segment at once
+    ends_lo, ends_hi = clr.bounds(np.vstack([a, b]))
+    lo_a, lo_b = ends_lo[:n], ends_lo[n:]
+    bad = np.minimum(ends_hi[:n], ends_hi[n:]) < rho - EPS_M
+    ok[bad] = False
+    seg = np.flatnonzero(ok)
+    t0 = np.zeros(seg.size)
+    t1 = np.ones(seg.size)
+    c0, c1 = lo_a[seg], lo_b[seg]
+    while seg.size:
+        ell = L[seg] * (t1 - t0)
+        done = np.minimum(c0, c1) >= rho + 0.5 * ell
+        short = ell <= SEG_STEP_M
+        if short.any():  # at the finest step the ends decide, exactly
+            s = np.flatnonzero(short & ~done)
+            if s.size:
+                pa = a[seg[s]] + t0[s, None] * d[seg[s]]
+                pb = a[seg[s]] + t1[s, None] * d[seg[s]]
+                e = clr.exact(np.vstack([pa, pb]))
+                fail = np.minimum(e[: s.size], e[s.size :]) < rho - EPS_M
+                ok[seg[s[fail]]] = False
+        keep = ~done & ~short & ok[seg]
+        seg, t0, t1, c0, c1 = seg[keep], t0[keep], t1[keep], c0[keep], c1[keep]
+        if not seg.size:
+            break
+        tm = 0.5 * (t0 + t1)
+        lo, hi = clr.bounds(a[seg] + tm[:, None] * d[seg])
+        refuted = hi < rho - EPS_M
+        ok[seg[refuted]] = False
+        alive = ~refuted & ok[seg]
+        seg, t0, t1, c0, c1, tm, lo = seg[alive], t0[alive], t1[alive], c0[alive], c1[alive], tm[alive], lo[alive]
+        # both halves carry on
+        seg = np.concatenate([seg, seg])
+        t0, t1 = np.concatenate([t0, tm]), np.concatenate([tm, t1])
+        c0, c1 = np.concatenate([c0, lo]), np.concatenate([lo, c1])
+    return ok
+
+
+def _point_tangents(p: np.ndarray, centres: np.ndarray, rho: float):
+    """Tangents from point ``p`` to each circle: tangent points ``(K, 2, 2)`` and the
+    orientation of travel p -> q around the circle, +1 ccw / -1 cw, ``(K, 2)``."""
+    v = centres - p
+    dist = np.linalg.norm(v, axis=1)
+    ok = dist > rho * (1 + 1e-9)
+    phi = np.arctan2(v[:, 1], v[:, 0])
+    beta = np.arcsin(np.clip(rho / np.maximum(dist, 1e-12), -1, 1))
+    tl = np.sqrt(np.maximum(dist * dist - rho * rho, 0.0))
+    q = np.empty((len(centres), 2, 2))
+    o = np.empty((len(centres), 2))
+    for k, sgn in enumerate((1.0, -1.0)):
+        th = phi + sgn * beta
+        t = np.column_stack([np.cos(th), np.sin(th)])
+        q[:, k] = p + tl[:, None] * t
+        w = centres - q[:, k]
+        o[:, k] = np.sign(t[:, 0] * w[:, 1] - t[:, 1] * w[:, 0])
+    return q, o, ok
+
+
+def _bitangents(c1: np.ndarray, c2: np.ndarray, rho: float):
+    """The four common tangents of equal circles: tangent points ``(N, 4, 2)`` on each
+    and the orientation at each end for travel c1 -> c2, and which exist ``(N, 4)``."""
+    v = c2 - c1
+    d = np.linalg.norm(v, axis=1)
+    e = v / d[:, None]
+    nrm = np.column_stack([-e[:, 1], e[:, 0]])
+    q1 = np.empty((len(c1), 4, 2))
+    q2 = np.empty((len(c1), 4, 2))
+    exists = np.ones((len(c1), 4), bool)
+    # outer tangents: parallel to the centre line, offset by rho either side
+    for k, s in enumerate((1.0, -1.0)):
+        q1[:, k] = c1 + s * rho * nrm
+        q2[:, k] = c2 + s * rho * nrm
+    # inner tangents: the line's unit normal m has m.(c1 - c2) = 2 rho
+    a = np.clip(-2.0 * rho / d, -1.0, 1.0)
+    b = np.sqrt(np.maximum(1.0 - a * a, 0.0))
+    for k, s in enumerate((1.0, -1.0), start=2):
+        m = a[:, None] * e + (s * b)[:, None] * nrm
+        q1[:, k] = c1 - rho * m
+        q2[:, k] = c2 + rho * m
+        exists[:, k] = d > 2.0 * rho * (1 + 1e-9)
+    t = q2 - q1
+    t /= np.maximum(np.linalg.norm(t, axis=2, keepdims=True), 1e-12)
+
+    def side(q, c):
+        w = c[:, None, :] - q
+        return np.sign(t[..., 0] * w[..., 1] - t[..., 1] * w[..., 0])
+
+    return q1, q2, side(q1, c1), side(q2, c2), exists
+
+
+def _route_bound(cs: CSpace, a: np.ndarray, b: np.ndarray, rho: float) -> float:
+    """An upper bound [m] on the shortest length: a string-pulled lattice route at the
+    full C-space radius (free at rho too), with slack for its lattice approximations."""
+    from . import routing
+
+    h = cs.resolution_m
+    sp = h * max(1, int(math.floor(0.5 * cs.radius_m / h)))
+    for s in dict.fromkeys([sp, h]):
+        lat = routing.build_lattice(cs, s, cs.radius_m)
+        if lat.xy_m.shape[0] == 0:
+            continue
+        ia = lat.nearest_free(a, cs, cs.radius_m)
+        ib = lat.nearest_free(b, cs, cs.radius_m)
+        if ia is None or ib is None:
+            continue
+        d, pred = routing.shortest_from(lat, [ia])
+        if not np.isfinite(d[0, ib]):
+            continue
+        pts = np.vstack([a, lat.xy_m[routing.walk(pred[0], ia, ib)], b])
+        return 1.03 * routing.polyline_length(routing.string_pull(cs, pts, cs.radius_m)) + 0.05
+    return math.inf
+
+
+def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = None, upper_bound_m: float | None = None) -> ShortestPath:
+    """The shortest path of a disc of ``radius_m`` (default: the C-space's) from
+    start to goal among the blocked cells of ``cs.grid``.
+
+    Args:
+        cs: The C-space (its grid, and its clearance queries).
+        start_xy_m, goal_xy_m: ``(2,)`` [m]; both must be free for the disc.
+        radius_m: Disc radius [m]; may be smaller than ``cs.radius_m`` (a reference
+            for paths judged with a tolerance), not larger.
+        upper_bound_m: A known path length [m] to prune with; found if not given.
+    """
+    rho = float(cs.radius_m if radius_m is None else radius_m)
+    s = np.asarray(start_xy_m, float).reshape(2)
+    g = np.asarray(goal_xy_m, float).reshape(2)
+    clr = _Clearance(cs)
+    if clr.exact(np.vstack([s, g])).min() < rho - EPS_M:
+        raise ValueError("start or goal is not free for the disc")
+    U = _route_bound(cs, s, g, rho) if upper_bound_m is None else float(upper_bound_m)
+    res = _search(cs, clr, s, g, rho, U)
+    if math.isfinite(U) and not res.length_m <= U * (1 + 1e-9):
+        res = _search(cs, clr, s, g, rho, math.inf)
+    return res
+
+
+def _search(cs: CSpace, clr: _Clearance, s: np.ndarray, g: np.ndarray, rho: float, U: float) -> ShortestPath:
+    if float(np.linalg.norm(g - s)) <= U and segments_free(clr, s[None], g[None], rho)[0]:
+        return ShortestPath(float(np.linalg.norm(g - s)), np.vstack([s, g]), rho, 0, 1, math.isfinite(U))
+    C = convex_corners(cs)
+    if math.isfinite(U):
+        C = C[np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho <= U]
+    masks, n_ang = _arc_masks(clr, C, rho)
+    keep = masks.any(axis=1)
+    C, masks = C[keep], masks[keep]
+    K = len(C)
+    # tangent points: (circle, x, y, orientation), orientation +1 ccw / -1 cw
+    pts_c, pts_xy, pts_o = [], [], []
+    edges_a, edges_b, edges_w = [], [], []
+    n_nodes = [2]  # 0 = start, 1 = goal
+
+    def add_points(circ, xy, o):
+        base = n_nodes[0]
+        m = len(circ)
+        pts_c.append(circ)
+        pts_xy.append(xy)
+        pts_o.append(o)
+        n_nodes[0] += m
+        return base + np.arange(m)
+
+    def on_free_arc(circ, q):
+        ang = np.mod(np.arctan2(q[:, 1] - C[circ, 1], q[:, 0] - C[circ, 0]), 2 * math.pi)
+        k = np.rint(ang / (2 * math.pi / n_ang)).astype(np.int64) % n_ang
+        return masks[circ, k] & (clr.exact(q) >= rho - EPS_M)
+
+    # start and goal tangents
+    for which, p in ((0, s), (1, g)):
+        q, o, ex = _point_tangents(p, C, rho)
+        circ = np.repeat(np.arange(K), 2)
+        q, o, ex = q.reshape(-1, 2), o.reshape(-1), np.repeat(ex, 2)
+        other = g if which == 0 else s
+        ex &= np.linalg.norm(q - p, axis=1) + np.linalg.norm(q - other, axis=1) <= U
+        idx = np.flatnonzero(ex)
+        idx = idx[on_free_arc(circ[idx], q[idx])]
+        idx = idx[segments_free(clr, np.repeat(p[None], idx.size, 0), q[idx], rho)]
+        L = np.linalg.norm(q[idx] - p, axis=1)
+        if which == 0:  # start -> q, arriving with orientation o
+            ids = add_points(circ[idx], q[idx], o[idx])
+            edges_a.append(np.zeros(idx.size, np.int64)), edges_b.append(ids), edges_w.append(L)
+        else:  # q -> goal, leaving: travel q -> g is the reverse of g -> q
+            ids = add_points(circ[idx], q[idx], -o[idx])
+            edges_a.append(ids), edges_b.append(np.ones(idx.size, np.int64)), edges_w.append(L)
+    # common tangents between circles, pair by pair in chunks
+    if K >= 2:
+        iu, ju = np.triu_indices(K, k=1)
+        ds = np.linalg.norm(C - s, axis=1)
+        dg = np.linalg.norm(C - g, axis=1)
+        for k0 in range(0, iu.size, PAIR_CHUNK):
+            i, j = iu[k0 : k0 + PAIR_CHUNK], ju[k0 : k0 + PAIR_CHUNK]
+            dij = np.linalg.norm(C[j] - C[i], axis=1)
+            lb = np.minimum(ds[i] + dg[j], ds[j] + dg[i]) + dij - 4 * rho
+            m = lb <= U
+            i, j = i[m], j[m]
+            if not i.size:
+                continue
+            q1, q2, o1, o2, ex = _bitangents(C[i], C[j], rho)
+            ci, cj = np.repeat(i, 4), np.repeat(j, 4)
+            q1, q2, o1, o2, ex = q1.reshape(-1, 2), q2.reshape(-1, 2), o1.reshape(-1), o2.reshape(-1), ex.reshape(-1)
+            L = np.linalg.norm(q2 - q1, axis=1)
+            ls1, lg1 = np.linalg.norm(q1 - s, axis=1), np.linalg.norm(q1 - g, axis=1)
+            ls2, lg2 = np.linalg.norm(q2 - s, axis=1), np.linalg.norm(q2 - g, axis=1)
+            ex &= np.minimum(ls1 + lg2, ls2 + lg1) + L <= U
+            idx = np.flatnonzero(ex)
+            if not idx.size:
+                continue
+            idx = idx[on_free_arc(ci[idx], q1[idx]) & on_free_arc(cj[idx], q2[idx])]
+            idx = idx[segments_free(clr, q1[idx], q2[idx], rho)]
+            if not idx.size:
+                continue
+            # forward q1 -> q2: leave circle i with o1, arrive at j with o2; backward
+            # q2 -> q1 flips both orientations. Four tangent-point nodes per segment.
+            f1 = add_points(ci[idx], q1[idx], o1[idx])
+            f2 = add_points(cj[idx], q2[idx], o2[idx])
+            b2 = add_points(cj[idx], q2[idx], -o2[idx])
+            b1 = add_points(ci[idx], q1[idx], -o1[idx])
+            edges_a += [f1, b2]
+            edges_b += [f2, b1]
+            edges_w += [L[idx], L[idx]]
+    n = n_nodes[0]
+    if n > 2:
+        pc = np.concatenate(pts_c)
+        pxy = np.concatenate(pts_xy)
+        po = np.concatenate(pts_o)
+        # arcs: on each circle and orientation, consecutive tangent points by angle
+        ang = np.mod(np.arctan2(pxy[:, 1] - C[pc, 1], pxy[:, 0] - C[pc, 0]), 2 * math.pi)
+        # blocked samples per circle, prefix-summed over two turns so an arc never wraps
+        twice = np.concatenate([~masks, ~masks], axis=1)
+        prefix = np.concatenate([np.zeros((K, 1), np.int64), np.cumsum(twice, axis=1)], axis=1)
+        step = 2 * math.pi / n_ang
+        for o in (1.0, -1.0):
+            sel = np.flatnonzero(po == o)
+            order = sel[np.lexsort((ang[sel], pc[sel]))]
+            circ = pc[order]
+            first = np.r_[True, circ[1:] != circ[:-1]]
+            last = np.r_[circ[1:] != circ[:-1], True]
+            nxt = np.arange(order.size) + 1
+            nxt[last] = np.flatnonzero(first)  # wrap round the circle
+            a_i, b_i = order, order[nxt]
+            two = a_i != b_i
+            a_i, b_i = a_i[two], b_i[two]
+            span = np.mod(ang[b_i] - ang[a_i], 2 * math.pi)
+            # the samples strictly inside the arc a -> b (increasing angle) must be free
+            ka = np.ceil(ang[a_i] / step - 1e-9).astype(np.int64)
+            kb = np.minimum(np.floor((ang[a_i] + span) / step + 1e-9).astype(np.int64), 2 * n_ang - 1)
+            cc = pc[a_i]
+            nb = np.where(kb >= ka, prefix[cc, kb + 1] - prefix[cc, np.minimum(ka, kb + 1)], 0)
+            free = nb == 0
+            # ccw travels a -> b by increasing angle; cw the same arc b -> a
+            src, dst = (a_i, b_i) if o > 0 else (b_i, a_i)
+            edges_a.append(src[free] + 2)
+            edges_b.append(dst[free] + 2)
+            edges_w.append(rho * span[free])
+    else:
+        pc = np.zeros(0, np.int64)
+        pxy = np.zeros((0, 2))
+        po = np.zeros(0)
+    A = np.concatenate(edges_a) if edges_a else np.zeros(0, np.int64)
+    B = np.concatenate(edges_b) if edges_b else np.zeros(0, np.int64)
+    W = np.concatenate(edges_w) if edges_w else np.zeros(0)
+    if not A.size:
+        return ShortestPath(math.inf, np.zeros((0, 2)), rho, K, 0, math.isfinite(U))
+    # zero-length arcs (two tangents meeting at one point) must stay edges
+    G = coo_matrix((np.maximum(W, 1e-12), (A, B)), shape=(n, n)).tocsr()
+    dist, pred = dijkstra(G, directed=True, indices=0, return_predecessors=True)
+    L = float(dist[1])
+    if not math.isfinite(L):
+        return ShortestPath(math.inf, np.zeros((0, 2)), rho, K, int(A.size), math.isfinite(U))
+    chain = [1]
+    while chain[-1] != 0:
+        chain.append(int(pred[chain[-1]]))
+    chain = chain[::-1]
+    xy = _polyline(chain, pc, pxy, po, C, rho, s, g)
+    return ShortestPath(L, xy, rho, K, int(A.size), math.isfinite(U))
+
+
+def _polyline(chain, pc, pxy, po, C, rho, s, g) -> np.ndarray:
+    """Points of the node chain: straight between circles, arcs sampled every 1 cm."""
+    out = [s]
+    for a, b in zip(chain[:-1], chain[1:]):
+        if a >= 2 and b >= 2 and pc[a - 2] == pc[b - 2]:
+            c = C[pc[a - 2]]
+            t0 = math.atan2(pxy[a - 2, 1] - c[1], pxy[a - 2, 0] - c[0])
+            t1 = math.atan2(pxy[b - 2, 1] - c[1], pxy[b - 2, 0] - c[0])
+            arc = (t1 - t0) % (2 * math.pi) if po[a - 2] > 0 else -((t0 - t1) % (2 * math.pi))
+            m = max(2, int(math.ceil(abs(arc) * rho / 0.01)) + 1)
+            th = t0 + np.linspace(0.0, arc, m)
+            out.extend(c + rho * np.column_stack([np.cos(th), np.sin(th)])[1:])
+        else:
+            out.append(s if b == 0 else g if b == 1 else pxy[b - 2])
+    return np.asarray(out)
