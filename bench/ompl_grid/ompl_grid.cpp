@@ -19,6 +19,7 @@
 //   planners NAME ...    bitstar abitstar aitstar rrtstar informed_rrtstar rrtconnect
 //   seeds S1 S2 ...
 //   query ID SX SY GX GY (repeatable)
+//   check X Y            (repeatable) write whether the point is free: a self-check
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/geometric/PathSimplifier.h>
@@ -57,6 +58,7 @@ struct Job {
   std::vector<std::string> planners;
   std::vector<unsigned> seeds;
   std::vector<Query> queries;
+  std::vector<std::pair<double, double>> checks;  // points whose validity is printed (a self-check)
 };
 
 static Job read_job(const std::string &path) {
@@ -76,7 +78,10 @@ static Job read_job(const std::string &path) {
     else if (key == "planners") { std::string p; while (ss >> p) job.planners.push_back(p); }
     else if (key == "seeds") { unsigned s; while (ss >> s) job.seeds.push_back(s); }
     else if (key == "query") { Query q; ss >> q.id >> q.sx >> q.sy >> q.gx >> q.gy; job.queries.push_back(q); }
+    else if (key == "check") { double x, y; ss >> x >> y; job.checks.push_back({x, y}); }
     else throw std::runtime_error(path + ": unknown key '" + key + "'");
+    const bool listed = key == "budgets" || key == "planners" || key == "seeds";  // read until the line ends
+    if (!listed && ss.fail()) throw std::runtime_error(path + ": cannot read the values of '" + line + "'");
   }
   if (job.bitmap.empty() || job.spacing <= 0 || job.motion_step <= 0 || job.budgets.empty() || job.planners.empty() || job.seeds.empty())
     throw std::runtime_error(path + ": needs bitmap, spacing, motion_step, budgets, planners and seeds");
@@ -134,6 +139,14 @@ int main(int argc, char **argv) {
     std::ofstream out(argv[2]);
     ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
     const double inv = 1.0 / job.spacing;
+    auto free_at = [&](double x, double y) {
+      const long ix = std::lround((x - job.ox) * inv);
+      const long iy = std::lround((y - job.oy) * inv);
+      if (ix < 0 || iy < 0 || ix >= bm.nx || iy >= bm.ny) return false;
+      return bm.free[static_cast<size_t>(iy) * bm.nx + ix] != 0;
+    };
+    for (const auto &c : job.checks)
+      out << "{\"check\":[" << c.first << "," << c.second << "],\"free\":" << (free_at(c.first, c.second) ? "true" : "false") << "}\n";
     using clock = std::chrono::steady_clock;
     for (const Query &q : job.queries) {
       for (const std::string &name : job.planners) {
@@ -149,10 +162,7 @@ int main(int argc, char **argv) {
           og::SimpleSetup ss(space);
           ss.setStateValidityChecker([&](const ob::State *st) {
             const auto *s = st->as<ob::RealVectorStateSpace::StateType>();
-            const long ix = std::lround((s->values[0] - job.ox) * inv);
-            const long iy = std::lround((s->values[1] - job.oy) * inv);
-            if (ix < 0 || iy < 0 || ix >= bm.nx || iy >= bm.ny) return false;
-            return bm.free[static_cast<size_t>(iy) * bm.nx + ix] != 0;
+            return free_at(s->values[0], s->values[1]);
           });
           auto si = ss.getSpaceInformation();
           si->setStateValidityCheckingResolution(job.motion_step / space->getMaximumExtent());
@@ -179,6 +189,12 @@ int main(int argc, char **argv) {
               const auto t1 = clock::now();
               og::PathSimplifier(si).simplifyMax(simp);
               const double simplify_s = std::chrono::duration<double>(clock::now() - t1).count();
+              auto invalid = [&](const og::PathGeometric &p) {
+                int n = 0;
+                for (std::size_t i = 0; i < p.getStateCount(); ++i) n += !si->isValid(p.getState(i));
+                return n;
+              };
+              out << ",\"invalid_states\":[" << invalid(raw) << "," << invalid(simp) << "]";
               out << ",\"simplify_s\":" << simplify_s << ",\"raw\":";
               write_path(out, raw);
               out << ",\"simplified\":";

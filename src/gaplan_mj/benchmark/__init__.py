@@ -1,0 +1,8 @@
+"""Benchmark tools: problem sets, per-run metrics, the C++ OMPL runner and OMPL's
+benchmark-log format. Used by ``scripts/bench.py``; nothing here runs on the CLI path."""
+
+from .metrics import path_metrics
+from .ompl_log import write_ompl_log
+from .problems import Problem, random_pairs, read_scen, scen_problems
+
+__all__ = ["Problem", "path_metrics", "random_pairs", "read_scen", "scen_problems", "write_ompl_log"]
