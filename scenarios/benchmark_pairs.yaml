@@ -1,4 +1,5 @@
-# Fixed start/goal pairs (metres) made by scripts/make_benchmark_pairs.py; geodesic_m by fast marching.
+# Fixed start/goal pairs (metres) made by scripts/make_benchmark_pairs.py; lengths exact (tangent graph):
+# shortest_m at the robot's radius 0.21 m, reference_m at the judge's 0.20 m.
 units: metres
 margin_m: 0.03
 maps:
@@ -12,35 +13,40 @@ maps:
       goal:
       - 5.075
       - -1.025
-      geodesic_m: 9.6139
+      shortest_m: 9.57141
+      reference_m: 9.56525
     - start:
       - 2.575
       - 6.525
       goal:
       - 10.975
       - -1.075
-      geodesic_m: 12.5036
+      shortest_m: 12.42576
+      reference_m: 12.4121
     - start:
       - -3.625
       - 8.025
       goal:
       - 6.125
       - 5.825
-      geodesic_m: 10.2973
+      shortest_m: 10.24283
+      reference_m: 10.23403
     - start:
       - 12.375
       - -1.275
       goal:
       - 1.425
       - 9.875
-      geodesic_m: 15.7721
+      shortest_m: 15.72722
+      reference_m: 15.721
     - start:
       - 3.625
       - 1.275
       goal:
       - -3.175
       - 5.675
-      geodesic_m: 8.1617
+      shortest_m: 8.15051
+      reference_m: 8.1482
   nav2_depot:
     map:
       file: maps/ros_nav2_depot/depot.yaml
@@ -51,35 +57,40 @@ maps:
       goal:
       - 11.625
       - 11.625
-      geodesic_m: 17.705
+      shortest_m: 17.68018
+      reference_m: 17.67378
     - start:
       - 12.325
       - 10.075
       goal:
       - 3.775
       - 12.675
-      geodesic_m: 9.0129
+      shortest_m: 8.9984
+      reference_m: 8.99606
     - start:
       - 11.725
       - 10.225
       goal:
       - 25.075
       - 7.475
-      geodesic_m: 13.6487
+      shortest_m: 13.63362
+      reference_m: 13.63252
     - start:
       - 27.725
       - 1.675
       goal:
       - 10.225
       - 7.275
-      geodesic_m: 19.3463
+      shortest_m: 19.24881
+      reference_m: 19.22692
     - start:
       - 26.575
       - 7.875
       goal:
       - 16.975
       - 9.425
-      geodesic_m: 9.7412
+      shortest_m: 9.731
+      reference_m: 9.72987
   tb3_world:
     map:
       file: maps/ros_tb3_world/map.yaml
@@ -90,35 +101,40 @@ maps:
       goal:
       - -1.475
       - -1.225
-      geodesic_m: 3.7782
+      shortest_m: 3.68685
+      reference_m: 3.67364
     - start:
       - 1.675
       - -1.275
       goal:
       - 0.225
       - -0.575
-      geodesic_m: 1.8198
+      shortest_m: 1.76075
+      reference_m: 1.75113
     - start:
       - -2.125
       - -0.175
       goal:
       - -0.425
       - 1.975
-      geodesic_m: 2.8652
+      shortest_m: 2.8298
+      reference_m: 2.82472
     - start:
       - -1.375
       - 0.425
       goal:
       - 0.325
       - -0.325
-      geodesic_m: 2.1171
+      shortest_m: 2.00239
+      reference_m: 1.98571
     - start:
       - 0.125
       - -2.275
       goal:
       - -1.925
       - -0.625
-      geodesic_m: 2.6888
+      shortest_m: 2.66492
+      reference_m: 2.66157
   dao_arena:
     map:
       file: maps/movingai_dao_arena/arena.map
@@ -130,35 +146,40 @@ maps:
       goal:
       - 12.25
       - 5.75
-      geodesic_m: 8.5481
+      shortest_m: 8.49679
+      reference_m: 8.4915
     - start:
       - 7.75
       - 4.25
       goal:
       - 11.25
       - 17.75
-      geodesic_m: 14.1837
+      shortest_m: 14.16584
+      reference_m: 14.16183
     - start:
       - 1.75
       - 1.75
       goal:
       - 16.25
       - 9.25
-      geodesic_m: 16.4223
+      shortest_m: 16.39867
+      reference_m: 16.39428
     - start:
       - 9.75
       - 19.25
       goal:
       - 19.75
       - 13.75
-      geodesic_m: 11.6869
+      shortest_m: 11.66184
+      reference_m: 11.65759
     - start:
       - 15.75
       - 22.25
       goal:
       - 16.75
       - 10.25
-      geodesic_m: 12.2724
+      shortest_m: 12.24039
+      reference_m: 12.23653
   room-32-32-4:
     map:
       file: maps/movingai_mapf_room-32-32-4/room-32-32-4.map
@@ -170,35 +191,40 @@ maps:
       goal:
       - 7.25
       - 0.75
-      geodesic_m: 8.1327
+      shortest_m: 7.88843
+      reference_m: 7.84623
     - start:
       - 1.25
       - 11.25
       goal:
       - 12.25
       - 11.25
-      geodesic_m: 12.7003
+      shortest_m: 12.28801
+      reference_m: 12.23158
     - start:
       - 15.25
       - 11.25
       goal:
       - 10.75
       - 4.75
-      geodesic_m: 9.3591
+      shortest_m: 9.10651
+      reference_m: 9.05832
     - start:
       - 10.75
       - 2.75
       goal:
       - 11.75
       - 12.25
-      geodesic_m: 10.2208
+      shortest_m: 10.1159
+      reference_m: 10.09562
     - start:
       - 9.75
       - 8.25
       goal:
       - 3.75
       - 15.25
-      geodesic_m: 10.9022
+      shortest_m: 10.4118
+      reference_m: 10.34538
   8room_000:
     map:
       file: maps/movingai_rooms_8room_000/8room_000.map
@@ -210,32 +236,37 @@ maps:
       goal:
       - 211.25
       - 226.75
-      geodesic_m: 33.7131
+      shortest_m: 32.41458
+      reference_m: 32.30242
     - start:
       - 138.75
       - 21.75
       goal:
       - 153.25
       - 23.25
-      geodesic_m: 21.1393
+      shortest_m: 20.26934
+      reference_m: 20.2057
     - start:
       - 9.25
       - 44.25
       goal:
       - 24.75
       - 48.25
-      geodesic_m: 26.2561
+      shortest_m: 25.22258
+      reference_m: 25.13081
     - start:
       - 186.75
       - 19.25
       goal:
       - 177.75
       - 29.75
-      geodesic_m: 36.0434
+      shortest_m: 34.71991
+      reference_m: 34.61494
     - start:
       - 223.25
       - 10.75
       goal:
       - 200.75
       - 28.75
-      geodesic_m: 34.8888
+      shortest_m: 33.55284
+      reference_m: 33.44602

@@ -1,22 +1,38 @@
-"""Benchmarks against the references a user would compare with.
+"""The planner benchmark: gaplan against OMPL in C++, grid search and its own seeding.
 
-    python scripts/bench.py [--quick] [--out docs/results/bench.json]
+    python scripts/bench.py            # full run: writes docs/benchmarks.md, docs/img/, docs/results/
+    python scripts/bench.py --quick    # a few problems per map, two budgets: writes runs/bench-quick/
+    python scripts/bench.py --out DIR  # anything, written under DIR (docs/ untouched)
 
-Writes ``docs/benchmarks.md`` (tables and plots) and a JSON of the raw figures. All
-planners run side by side in one process on the same machine and the same C-space:
+Every planner plans on the same C-space and every path is judged the same way:
 
-1. path quality and planning speed on s1-s3 and the fixed pairs of
-   ``scenarios/benchmark_pairs.yaml``: gaplan ``default`` and ``seed``, 8-connected grid
-   search on the exact cell-centre C-space (``astar8``; scipy's Dijkstra, which returns
-   the same optimal path as A*) with and without the same B-spline smoothing, and OMPL's
-   RRT* and BIT* given the median wall time gaplan ``default`` took on that problem;
-2. fitness throughput (vectorised against a per-individual loop; dense against sparse);
-3. tracking of s1-s3 with ``pid`` and ``p_leader``, and the bare stepping rate;
-4. scaling: plan time and peak memory against map size and path length; simulation
-   steps per second against the number of wall geoms.
+* **Reference.** The exact shortest path of the disc among the map's square cells (a
+  tangent graph over the inflated convex corners, `gaplan_mj.tangent`) at the radius the
+  judge accepts, ``radius - 1 cm``: no accepted path can be shorter. A run below 0.999 x
+  its reference is reported as a defect of the reference, never counted as a win.
+* **Judge.** The path handed on, resampled every 1 cm, with the exact clearance: a
+  success keeps ``radius - 1 cm`` everywhere (the planner's stated 1 cm).
+* **OMPL** in C++ (``bench/ompl_grid``, built here with cmake against Debian's
+  libompl-dev): a state is one lookup in a bitmap of the C-space on gaplan's lattice
+  (a quarter cell on the SLAM maps), a motion is checked every half of min(cell, radius)
+  (gaplan's own sampling), the path-length objective, default parameters, and each
+  solution with and without ``simplifySolution()``'s simplifier. Anytime planners run
+  once for the longest budget and report their path at every budget on the way.
+* **gaplan** ``default`` with ``planner.time_budget_s`` at each budget and with its own
+  stopping rule; its seeding alone (routes and string pulling, no generations); the
+  ``seed`` preset (Table 2; on the fixed pairs only, at 5-30 s a plan).
+* **Grid search**: 8-connected Dijkstra (A*'s path) over the free cell centres; the same
+  string-pulled (any-angle); and that smoothed afterwards by the same B-spline.
 
-``--quick`` runs a subset in under two minutes. OMPL is a bench-only extra
-(``pip install ompl``); without it those rows are skipped and the JSON says so.
+Problem sets: the fixed pairs (``scenarios/benchmark_pairs.yaml``, and s1-s3), which
+earlier sessions tuned on; seeded random pairs nobody tuned on (straight line blocked,
+at least 3 m apart); and pairs from each MovingAI map's ``.scen`` file. Planning times
+leave out the C-space build, which is measured per map and reported with the end-to-end
+wall time of ``gaplan-run --no-sim``.
+
+Outputs: one JSON line per run (``bench_runs.jsonl``), aggregates (``bench.json``), an
+OMPL benchmark log per map (``ompl_logs/``, for ``ompl_benchmark_statistics.py`` and
+Planner Arena), ``benchmarks.md`` and plots.
 """
 
 from __future__ import annotations
@@ -24,63 +40,73 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing as mp
+import os
+import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
-import tracemalloc
+from collections import defaultdict
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from gaplan_mj import bspline, routing, tangent
+from gaplan_mj.benchmark import ompl_cpp, path_metrics, random_pairs, scen_problems, write_ompl_log
+from gaplan_mj.benchmark.problems import Problem
+from gaplan_mj.config import load_scenario, parse_scenario
+from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
+from gaplan_mj.planner import plan
+from gaplan_mj.problem import PlanningProblem, build_problem
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-
-from gaplan_mj import bspline  # noqa: E402
-from gaplan_mj.config import load_scenario, parse_scenario  # noqa: E402
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M, CSpace  # noqa: E402
-from gaplan_mj.geodesic import geodesic_length  # noqa: E402
-from gaplan_mj.maps import OccupancyGrid  # noqa: E402
-from gaplan_mj.planner import plan  # noqa: E402
-from gaplan_mj.problem import build_problem  # noqa: E402
-from gaplan_mj.trajectory import profile  # noqa: E402
-
 SC = ROOT / "scenarios"
+BUDGETS = (0.05, 0.1, 0.25, 0.5, 1.0, 2.0)
+ANYTIME = ("bitstar", "abitstar", "aitstar", "rrtstar", "informed_rrtstar")
+
+#: map name -> (map set, map spec relative to scenarios/, .scen file or None)
+MAPS = {
+    "lab": ("lab", {"file": "maps/lab.yaml"}, None),
+    "linorobot_lab": ("ros", {"file": "maps/ros_linorobot_lab/lab.yaml"}, None),
+    "nav2_depot": ("ros", {"file": "maps/ros_nav2_depot/depot.yaml"}, None),
+    "tb3_world": ("ros", {"file": "maps/ros_tb3_world/map.yaml"}, None),
+    "dao_arena": ("movingai", {"file": "maps/movingai_dao_arena/arena.map", "resolution": 0.5}, "maps/movingai_dao_arena/arena.map.scen"),
+    "room-32-32-4": ("movingai", {"file": "maps/movingai_mapf_room-32-32-4/room-32-32-4.map", "resolution": 0.5},
+                     "maps/movingai_mapf_room-32-32-4/room-32-32-4-even-1.scen"),
+    "8room_000": ("movingai", {"file": "maps/movingai_rooms_8room_000/8room_000.map", "resolution": 0.5}, "maps/movingai_rooms_8room_000/8room_000.map.scen"),
+}
+SET_TITLES = {"lab": "stand-in lab (s1-s3's map)", "ros": "ROS SLAM maps", "movingai": "MovingAI maps (0.5 m/cell)"}
 
 
-# ----------------------------------------------------------------------------- metrics
+@dataclass
+class MapState:
+    """What every worker shares about a map (built once in the parent, inherited by fork)."""
+
+    name: str
+    map_set: str
+    pb: PlanningProblem
+    cspace_s: float
+    bitmap_path: Path | None
+    bitmap: ompl_cpp.Bitmap | None
 
 
-def path_metrics(pb, xy: np.ndarray, ref: float, judge=None) -> dict:
-    """Length ratio, min clearance [m] and max curvature [1/m] (heading derivative over
-    a 1 cm resampling, smoothed over 5 cm: a polyline's corner reads as angle / 5 cm).
-    Collision-free means the polyline handed on keeps the disc clear, judged by an exact
-    C-space (``judge``, the KD tree over boundary squares) to the planner's stated 1 cm."""
-    xy = np.asarray(xy, float)
-    dense = profile(xy).xy_m
-    judge = judge or pb.cspace
-    clr = float(judge.clearance(dense).min())
-    L = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-    return {"length_m": L, "length_ratio": L / ref, "min_clearance_m": clr, "max_curvature": float(np.abs(profile(xy).kappa).max()),
-            "collision_free": clr >= pb.radius_m - THRESHOLD_TOLERANCE_M}
+MAP_STATE: dict[str, MapState] = {}
+OPTS: dict = {}
 
 
-# ----------------------------------------------------------------------------- planners
+# ----------------------------------------------------------------------------- baselines
 
 
-def run_gaplan(pb, cfg, seed):
-    t = time.perf_counter()
-    r = plan(pb, cfg, np.random.default_rng(seed), keep_population=False)
-    dt = time.perf_counter() - t
-    return (r.path_xy_m if r.feasible else None), dt
-
-
-def astar8(pb):
-    """Shortest 8-connected path (no corner cutting) over the free cell centres."""
+def grid_path(pb: PlanningProblem) -> np.ndarray | None:
+    """8-connected shortest path (no corner cutting) over the free cell centres: the path
+    A* returns with an admissible heuristic; scipy's Dijkstra computes it in C."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    t0 = time.perf_counter()
     cs, g = pb.cspace, pb.grid
     free = cs.free_cells
     h, w = free.shape
@@ -97,26 +123,22 @@ def astar8(pb):
     n = int(free.sum())
     G = coo_matrix((np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
     yy, xx = np.nonzero(free)
-    sc = g.world_to_cell(pb.start_xy_m)
-    gc = g.world_to_cell(pb.goal_xy_m)
-    d2s = (xx - sc[0]) ** 2 + (yy - sc[1]) ** 2
-    d2g = (xx - gc[0]) ** 2 + (yy - gc[1]) ** 2
-    a, b = int(np.argmin(d2s)), int(np.argmin(d2g))
+    sc, gc = g.world_to_cell(pb.start_xy_m), g.world_to_cell(pb.goal_xy_m)
+    a = int(np.argmin((xx - sc[0]) ** 2 + (yy - sc[1]) ** 2))
+    b = int(np.argmin((xx - gc[0]) ** 2 + (yy - gc[1]) ** 2))
     _, pred = dijkstra(G, directed=False, indices=a, return_predecessors=True)
     if pred[b] < 0 and a != b:
-        return None, time.perf_counter() - t0
+        return None
     node = [b]
     while node[-1] != a:
         node.append(int(pred[node[-1]]))
-    node = node[::-1]
-    cells = np.column_stack([xx[node], yy[node]])
-    xy = np.vstack([pb.start_xy_m, g.cell_to_world(cells), pb.goal_xy_m])
-    return xy, time.perf_counter() - t0
+    cells = np.column_stack([xx[node[::-1]], yy[node[::-1]]])
+    return np.vstack([pb.start_xy_m, g.cell_to_world(cells), pb.goal_xy_m])
 
 
-def smooth_like_gaplan(pb, xy: np.ndarray, degree: int = 3) -> np.ndarray:
-    """The same B-spline smoothing: the grid path, thinned to control points every half
-    robot radius of arc length, as the control polygon of a clamped cubic B-spline."""
+def smooth_like_gaplan(pb: PlanningProblem, xy: np.ndarray, degree: int = 3) -> np.ndarray:
+    """The same B-spline afterwards: the path, resampled every half robot radius, as the
+    control polygon of a clamped cubic B-spline (what "smooth the A* path" means)."""
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
     n = max(2, int(s[-1] / (0.5 * pb.radius_m)))
     u = np.linspace(0, s[-1], n + 1)
@@ -124,346 +146,468 @@ def smooth_like_gaplan(pb, xy: np.ndarray, degree: int = 3) -> np.ndarray:
     return bspline.sample_dense_enough(ctrl[None], degree, 0.5 * min(pb.grid.resolution_m, pb.radius_m))[0]
 
 
-def ompl_plan(pb, name: str, seconds: float, seed: int):
-    try:
-        from ompl import base as ob, geometric as og, util as ou
-    except ImportError:
-        return "missing", 0.0
-    ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    ou.RNG.setSeed(int(seed) + 1)
-    g = pb.grid
-    space = ob.RealVectorStateSpace(2)
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0, g.origin_xy_m[0])
-    bounds.setHigh(0, g.origin_xy_m[0] + g.size_m[0])
-    bounds.setLow(1, g.origin_xy_m[1])
-    bounds.setHigh(1, g.origin_xy_m[1] + g.size_m[1])
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
+# ----------------------------------------------------------------------------- one problem
+
+
+def run_problem(task) -> tuple[list[dict], dict]:
+    """Every planner on one problem; returns the run rows and the reference record."""
+    prob, seeds = task
+    M = MAP_STATE[prob.map_name]
+    budgets = OPTS["budgets"]
+    pb = replace(M.pb, start_xy_m=np.array(prob.start_xy_m), goal_xy_m=np.array(prob.goal_xy_m))
     cs = pb.cspace
-    buf = np.zeros((1, 2))
-
-    def valid(state):
-        buf[0, 0], buf[0, 1] = state[0], state[1]
-        return bool(cs.is_free(buf)[0])
-
-    ss.setStateValidityChecker(valid)
-    si = ss.getSpaceInformation()
-    # motion checks at the same spacing gaplan samples its splines at
-    si.setStateValidityCheckingResolution(0.5 * min(g.resolution_m, pb.radius_m) / space.getMaximumExtent())
-    st, gl = space.allocState(), space.allocState()
-    st[0], st[1] = float(pb.start_xy_m[0]), float(pb.start_xy_m[1])
-    gl[0], gl[1] = float(pb.goal_xy_m[0]), float(pb.goal_xy_m[1])
-    ss.setStartAndGoalStates(st, gl)
-    ss.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
-    ss.setPlanner(og.RRTstar(si) if name == "rrtstar" else og.BITstar(si))
     t = time.perf_counter()
-    solved = ss.solve(float(seconds))
-    dt = time.perf_counter() - t
-    if not solved or not ss.haveExactSolutionPath():
-        return None, dt
-    p = ss.getSolutionPath()
-    xy = np.array([[p.getState(i)[0], p.getState(i)[1]] for i in range(p.getStateCount())])
-    return xy, dt
+    ref = tangent.shortest_path(cs, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M)
+    ref_s = time.perf_counter() - t
+    full = tangent.shortest_path(cs, pb.start_xy_m, pb.goal_xy_m)
+    refrec = {"problem": prob.name, "map": prob.map_name, "map_set": M.map_set, "problem_set": prob.problem_set,
+              "reference_m": ref.length_m, "reference_full_radius_m": full.length_m, "reference_s": ref_s,
+              "reference_circles": ref.circles, "octile_m": prob.octile_m,
+              "reference_traversal_s": path_metrics(cs, ref.xy_m, ref.length_m, pb.radius_m, 1.0)["traversal_time_s"]}
+    rows: list[dict] = []
+
+    def emit(planner, variant, budget, seed, xy, plan_s, **extra):
+        row = {"map_set": M.map_set, "map": prob.map_name, "problem": prob.name, "problem_set": prob.problem_set,
+               "planner": planner, "variant": variant, "budget_s": budget, "seed": seed, "plan_time_s": plan_s,
+               "cspace_s": M.cspace_s, "reference_m": ref.length_m}
+        if xy is None or len(xy) < 2:
+            row.update({"success": False, "found": False})
+        else:
+            row.update({"found": True, **path_metrics(cs, xy, ref.length_m, pb.radius_m, THRESHOLD_TOLERANCE_M)})
+        row.update(extra)
+        rows.append(row)
+
+    base = pb.scenario.planner
+    seed_cfg = load_scenario(SC / "s1.yaml", ["planner.preset=seed"]).planner
+    for seed in seeds:
+        for b in list(budgets) + [None]:
+            r = plan(pb, base.model_copy(update={"time_budget_s": b}), np.random.default_rng(seed), keep_population=False)
+            emit("gaplan-default", "", b, seed, r.path_xy_m if r.feasible else None, r.time_s, generations=r.generations, stop_reason=r.stop_reason)
+        cfg0 = base.model_copy(update={"max_generations": 0, "min_generations": 0, "grow_waypoints": False})
+        r = plan(pb, cfg0, np.random.default_rng(seed), keep_population=False)
+        emit("gaplan-seeding", "", None, seed, r.path_xy_m if r.feasible else None, r.time_s)
+        if OPTS["seed_preset"] and prob.problem_set == "fixed":  # the report's Table 2: 5-30 s a plan
+            r = plan(pb, seed_cfg.model_copy(update={"seed": seed}), np.random.default_rng(seed), keep_population=False)
+            emit("gaplan-seed-preset", "", None, seed, r.path_xy_m if r.feasible else None, r.time_s, generations=r.generations)
+    t = time.perf_counter()
+    gp = grid_path(pb)
+    t_grid = time.perf_counter() - t
+    emit("astar8", "", None, 0, gp, t_grid)
+    if gp is not None:
+        t = time.perf_counter()
+        sp = routing.string_pull(cs, gp, pb.radius_m)
+        t_sp = t_grid + time.perf_counter() - t
+        emit("astar8-sp", "", None, 0, sp, t_sp)
+        t = time.perf_counter()
+        sm = smooth_like_gaplan(pb, sp)
+        emit("astar8-sp-bspline", "", None, 0, sm, t_sp + time.perf_counter() - t)
+    if OPTS.get("ompl_exe") is not None:
+        out = ompl_cpp.run(OPTS["ompl_exe"], M.bitmap_path, M.bitmap, [(prob.name.replace(" ", "_"), prob.start_xy_m, prob.goal_xy_m)],
+                           budgets=budgets, planners=OPTS["ompl_planners"], seeds=seeds,
+                           motion_step_m=0.5 * min(pb.grid.resolution_m, pb.radius_m), work_dir=Path(OPTS["work"]),
+                           tag=f"{os.getpid()}_{abs(hash(prob.name))}")
+        for o in out:
+            name = f"ompl-{o['planner']}"
+            b = o["budget_s"] if o["planner"] in ANYTIME else None
+            if o["solved"]:
+                emit(name, "raw", b, o["seed"], np.asarray(o["raw"]), o["solve_s"])
+                emit(name, "simplified", b, o["seed"], np.asarray(o["simplified"]), o["solve_s"] + o["simplify_s"], simplify_s=o["simplify_s"])
+            else:
+                emit(name, "raw", b, o["seed"], None, o["solve_s"])
+                emit(name, "simplified", b, o["seed"], None, o["solve_s"])
+    return rows, refrec
 
 
-# ----------------------------------------------------------------------------- 1. planners
+# ----------------------------------------------------------------------------- set-up
 
 
-def problems(quick: bool):
-    out = []
-    for name in ("s1", "s2", "s3"):
-        scn = load_scenario(SC / f"{name}.yaml")
-        out.append((name, name, scn, None))
-    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())
-    for mname, m in pairs["maps"].items():
-        for k, p in enumerate(m["pairs"][: 1 if quick else None]):
-            scn = parse_scenario({"map": m["map"], "units": "metres", "start": p["start"], "goal": p["goal"]}, source=mname, base_dir=SC)
-            # the fixed pairs carry their reference, made once on a fine lattice (a 256 m map's
-            # 0.08 m door bands need more nodes than a per-run reference can afford)
-            out.append((mname, f"{mname}#{k}", scn, p["geodesic_m"]))
+def prepare_maps(names, tmp: Path) -> None:
+    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())["maps"]
+    for name in names:
+        mset, spec, _ = MAPS[name]
+        if name == "lab":
+            scn = load_scenario(SC / "s1.yaml")
+        else:
+            p = pairs[name]["pairs"][0]
+            scn = parse_scenario({"map": spec, "units": "metres", "start": p["start"], "goal": p["goal"], "robot": {"margin": 0.03}},
+                                 source=name, base_dir=SC)
+        t = time.perf_counter()
+        pb = build_problem(scn)
+        cspace_s = time.perf_counter() - t
+        bm = bpath = None
+        if OPTS.get("ompl_exe") is not None:
+            bm = ompl_cpp.cspace_bitmap(pb.cspace, THRESHOLD_TOLERANCE_M)
+            bpath = bm.write(tmp / f"{name}.grid")
+        MAP_STATE[name] = MapState(name, mset, pb, cspace_s, bpath, bm)
+        print(f"{name}: {pb.grid.width} x {pb.grid.height} at {pb.grid.resolution_m} m, C-space {cspace_s:.2f} s"
+              + (f", OMPL bitmap {bm.free.shape[1]} x {bm.free.shape[0]} at {bm.spacing_m * 100:.2f} cm (shrunk {bm.shrink_m * 1000:.1f} mm)" if bm else ""),
+              flush=True)
+
+
+def problem_sets(names, n_random: int, n_scen: int, n_fixed: int | None) -> tuple[list[Problem], dict]:
+    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())["maps"]
+    out: list[Problem] = []
+    scen_counts = {}
+    for name in names:
+        M = MAP_STATE[name]
+        if name == "lab":
+            fixed = []
+            for k in ("s1", "s2", "s3"):
+                pb = build_problem(load_scenario(SC / f"{k}.yaml"))
+                fixed.append(Problem(f"lab#{k}", "lab", "fixed", tuple(map(float, pb.start_xy_m)), tuple(map(float, pb.goal_xy_m))))
+        else:
+            fixed = [Problem(f"{name}#f{k}", name, "fixed", tuple(p["start"]), tuple(p["goal"])) for k, p in enumerate(pairs[name]["pairs"])]
+        out += fixed[:n_fixed]
+        out += random_pairs(M.pb.cspace, name, n_random)
+        scen = MAPS[name][2]
+        if scen and n_scen:
+            ps, counts = scen_problems(M.pb.cspace, name, SC / scen, n_scen)
+            out += ps
+            scen_counts[name] = counts
+    return out, scen_counts
+
+
+def end_to_end(names, tmp: Path, reps: int) -> dict:
+    """Wall time of ``gaplan-run --no-sim`` (import, map, C-space, plan, summary) on each
+    map's first fixed problem, the median of ``reps`` runs, and the summary's own split."""
+    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())["maps"]
+    out = {}
+    for name in names:
+        if name == "lab":
+            scen = SC / "s1.yaml"
+        else:
+            p = pairs[name]["pairs"][0]
+            spec = dict(MAPS[name][1])
+            spec["file"] = str((SC / spec["file"]).resolve())
+            scen = tmp / f"e2e_{name}.yaml"
+            scen.write_text(yaml.safe_dump({"name": f"e2e_{name}", "map": spec, "units": "metres", "start": p["start"], "goal": p["goal"]}))
+        walls = []
+        summ = {}
+        for _ in range(reps):
+            js = tmp / f"e2e_{name}.json"
+            t = time.perf_counter()
+            subprocess.run([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(scen), "--no-sim", "--no-rrd", "--no-pictures",
+                            "--quiet", "--summary", str(js)], check=False, capture_output=True)
+            walls.append(time.perf_counter() - t)
+            summ = json.loads(js.read_text()) if js.exists() else {}
+        out[name] = {"wall_s": statistics.median(walls), "runs": walls, "status": summ.get("status"),
+                     "plan_s": (summ.get("plan") or {}).get("time_s"), "timing": summ.get("timing")}
+        print(f"end to end {name}: {out[name]['wall_s']:.2f} s", flush=True)
     return out
 
 
-def bench_planners(quick: bool) -> list[dict]:
-    seeds = 3 if quick else 10
-    rows: dict[tuple[str, str], list] = {}
-    for mapname, label, scn, ref in problems(quick):
-        pb = build_problem(scn)
-        judge = CSpace(pb.grid, pb.radius_m, "sparse")
-        ref = ref if ref is not None else geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m)
-        runs = {}
-        t_default = []
-        for seed in range(seeds):
-            xy, dt = run_gaplan(pb, scn.planner, seed)
-            t_default.append(dt)
-            runs.setdefault("gaplan-default", []).append((xy, dt))
-        budget = statistics.median(t_default)
-        seed_cfg = load_scenario(SC / "s1.yaml", ["planner.preset=seed"]).planner.model_copy(update={"seed": 1})
-        for seed in range(seeds if (not quick and mapname in ("s1", "s2", "s3")) else (1 if not quick else 0)):
-            runs.setdefault("gaplan-seed", []).append(run_gaplan(pb, seed_cfg, seed))
-        xy, dt = astar8(pb)
-        runs["astar8"] = [(xy, dt)]
-        t = time.perf_counter()
-        sm = smooth_like_gaplan(pb, xy) if xy is not None else None
-        runs["astar8-smoothed"] = [(sm, dt + time.perf_counter() - t)]
-        for planner in ("rrtstar", "bitstar"):
-            for seed in range(seeds):
-                xy, dt = ompl_plan(pb, planner, budget, seed)
-                if isinstance(xy, str):
-                    break
-                runs.setdefault(f"ompl-{planner}", []).append((xy, dt))
-        for planner, rs in runs.items():
-            for xy, dt in rs:
-                m = path_metrics(pb, xy, ref, judge) if xy is not None else None
-                ok = m is not None and m["collision_free"]
-                rows.setdefault((planner, mapname), []).append({"problem": label, "success": ok, "time_s": dt, **(m or {})})
-        print(label, {p: f"{np.median([r['time_s'] for r in rows[(p, mapname)]]):.3f}s" for p in runs}, flush=True)
+# ----------------------------------------------------------------------------- aggregates
+
+
+def _med(v):
+    v = [x for x in v if x is not None and not (isinstance(x, float) and math.isnan(x))]
+    return statistics.median(v) if v else None
+
+
+def aggregate(rows: list[dict]) -> list[dict]:
+    groups = defaultdict(list)
+    for r in rows:
+        for mkey in (r["map"], r["map_set"]):
+            groups[(mkey, r["problem_set"], r["planner"], r["variant"], r["budget_s"])].append(r)
+            groups[(mkey, "all", r["planner"], r["variant"], r["budget_s"])].append(r)
     out = []
-    for (planner, mapname), rs in rows.items():
+    for (where, pset, planner, variant, budget), rs in groups.items():
         ok = [r for r in rs if r["success"]]
         out.append({
-            "planner": planner, "map": mapname, "runs": len(rs), "success_rate": len(ok) / len(rs),
-            "median_length_ratio": statistics.median(r["length_ratio"] for r in ok) if ok else None,
-            "median_time_s": statistics.median(r["time_s"] for r in rs),
-            "median_min_clearance_m": statistics.median(r["min_clearance_m"] for r in ok) if ok else None,
-            "median_max_curvature": statistics.median(r["max_curvature"] for r in ok) if ok else None,
+            "where": where, "problem_set": pset, "planner": planner, "variant": variant, "budget_s": budget, "runs": len(rs),
+            "success_rate": len(ok) / len(rs),
+            "median_length_ratio": _med([r["length_ratio"] for r in ok]),
+            "median_plan_time_s": _med([r["plan_time_s"] for r in rs]),
+            "median_traversal_time_s": _med([r["traversal_time_s"] for r in ok]),
+            "median_min_clearance_m": _med([r["min_clearance_m"] for r in ok]),
+            "median_mean_clearance_m": _med([r["mean_clearance_m"] for r in ok]),
+            "median_max_curvature": _med([r["max_curvature"] for r in ok]),
+            "median_angle_over_length": _med([r["angle_over_length"] for r in ok]),
+            "median_cusps": _med([r["cusps"] for r in ok]),
+            "below_reference": sum(1 for r in ok if r["length_ratio"] < 0.999),
         })
     return out
 
 
-# ----------------------------------------------------------------------------- 4. scaling
+def ga_over_seeding(rows: list[dict]) -> dict:
+    """Per map set: the GA's own result (its stopping rule) against its seeding alone, on
+    the same problem and seed: median change in length and in traversal time [%]."""
+    by = defaultdict(dict)
+    for r in rows:
+        if r["planner"] in ("gaplan-default", "gaplan-seeding") and r["budget_s"] is None and r["success"]:
+            by[(r["problem"], r["seed"])][r["planner"]] = r
+    out = defaultdict(lambda: {"length": [], "time": [], "seeding_ratio": [], "default_ratio": []})
+    for (prob, seed), d in by.items():
+        if len(d) == 2:
+            a, b = d["gaplan-seeding"], d["gaplan-default"]
+            for key in (a["map_set"], "all"):
+                o = out[key]
+                o["length"].append(100 * (b["length_m"] / a["length_m"] - 1))
+                o["time"].append(100 * (b["traversal_time_s"] / a["traversal_time_s"] - 1))
+                o["seeding_ratio"].append(a["length_ratio"])
+                o["default_ratio"].append(b["length_ratio"])
+    return {k: {"pairs": len(v["length"]), "median_length_change_pct": _med(v["length"]), "median_time_change_pct": _med(v["time"]),
+                "median_seeding_ratio": _med(v["seeding_ratio"]), "median_default_ratio": _med(v["default_ratio"])} for k, v in out.items()}
 
 
-def office(n: int, seed: int = 0) -> OccupancyGrid:
-    rng = np.random.default_rng(seed)
-    occ = np.zeros((n, n), np.int8)
-    step = 80
-    for k in range(0, n, step):
-        occ[k : k + 2, :] = 100
-        occ[:, k : k + 2] = 100
-    occ[rng.random((n, n)) < 0.001] = 100
-    walls = np.arange(n) % step < 2
-    for k in range(step // 2, n, step):  # 0.8 m doors in every wall of every room
-        occ[np.ix_(walls, np.arange(k - 8, min(k + 8, n)))] = 0
-        occ[np.ix_(np.arange(k - 8, min(k + 8, n)), walls)] = 0
-    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = 100
-    return OccupancyGrid(occ, 0.05)
-
-
-def errand(grid: OccupancyGrid, length_m: float):
-    """From the centre of the first room to a room centre about ``length_m`` away
-    diagonally (room centres are 4 m apart)."""
-    a = np.array([2.0, 2.0])
-    k = max(1, int(round(length_m / math.sqrt(2) / 4.0)))
-    k = min(k, int(grid.size_m[0] // 4.0) - 1)
-    return a, a + 4.0 * k
-
-
-def plan_on(grid, a, b, seed=1):
-    occ = grid.occupancy.copy()
-    for p in (a, b):  # keep clutter off the errand's ends
-        c = grid.world_to_cell(p)
-        occ[c[1] - 12 : c[1] + 13, c[0] - 12 : c[0] + 13] = 0
-    grid = OccupancyGrid(occ, grid.resolution_m)
-    scn = parse_scenario({"map": {"grid": ["."], "resolution": grid.resolution_m}, "units": "metres", "start": [0, 0], "goal": [0, 0]}, source="scaling")
-    scn = scn.model_copy(update={"start": tuple(a), "goal": tuple(b)})
-    tracemalloc.start()
-    t = time.perf_counter()
-    pb = build_problem(scn, grid=grid)
-    t_cs = time.perf_counter() - t
-    r = plan(pb, scn.planner, np.random.default_rng(seed), keep_population=False)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    return {"cspace_s": t_cs, "plan_s": r.time_s, "peak_MB": peak / 2**20, "feasible": r.feasible, "length_m": r.length_m,
-            "representation": pb.cspace.representation, "waypoints": r.n_waypoints}
-
-
-def bench_scaling(quick: bool) -> dict:
-    sizes = (500, 1000) if quick else (500, 1000, 2000, 3000, 4000)
-    by_size = {}
-    for n in sizes:
-        g = office(n)
-        a, b = errand(g, 0.6 * n * 0.05)
-        by_size[n] = plan_on(g, a, b)
-        print("size", n, by_size[n], flush=True)
-    g = office(1000 if quick else 1500)
-    by_len = {}
-    for L in ((10, 20) if quick else (10, 20, 40, 70)):
-        a, b = errand(g, float(L))
-        by_len[L] = plan_on(g, a, b)
-        print("length", L, by_len[L], flush=True)
-    import mujoco
-
-    from gaplan_mj.scene import build_scene
-
-    by_geoms = {}
-    rng = np.random.default_rng(0)
-    for k in ((10, 100, 1000) if quick else (10, 100, 300, 1000, 3000)):
-        occ = np.zeros((400, 400), np.int8)
-        placed = 0
-        while placed < k:  # isolated single blocked cells: one box each
-            x, y = rng.integers(2, 398, 2)
-            if abs(x - 200) < 10 and abs(y - 200) < 10 or occ[y - 1 : y + 2, x - 1 : x + 2].any():
-                continue
-            occ[y, x] = 100
-            placed += 1
-        sc = build_scene(OccupancyGrid(occ, 0.05), np.array([10.0, 10.0]), 0.0)
-        m, d = sc.model, mujoco.MjData(sc.model)
-        m.opt.disableflags = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        n = 3000
-        t = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-        by_geoms[len(sc.walls_xyxy_m)] = n / (time.perf_counter() - t)
-    return {"plan_vs_map_size": by_size, "plan_vs_path_length_m": by_len, "steps_per_s_vs_wall_geoms": by_geoms}
+def write_logs(rows: list[dict], log_dir: Path, budgets) -> list[str]:
+    props = [("time", float), ("solved", bool), ("solution length", float), ("length ratio", float), ("solution clearance", float),
+             ("mean clearance", float), ("max curvature", float), ("angle over length", float), ("cusps", int), ("traversal time", float),
+             ("reference length", float), ("problem", str), ("problem set", str), ("seed", int)]
+    written = []
+    by_map = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        name = r["planner"] + (f"+{r['variant']}" if r["variant"] and r["variant"] != "raw" else "") + (f"@{r['budget_s']}s" if r["budget_s"] is not None else "")
+        ok = r["success"]
+        by_map[r["map"]][name].append({
+            "time": r["plan_time_s"], "solved": ok, "solution length": r.get("length_m") if ok else None,
+            "length ratio": r.get("length_ratio") if ok else None, "solution clearance": r.get("min_clearance_m") if ok else None,
+            "mean clearance": r.get("mean_clearance_m") if ok else None, "max curvature": r.get("max_curvature") if ok else None,
+            "angle over length": r.get("angle_over_length") if ok else None, "cusps": r.get("cusps") if ok else None,
+            "traversal time": r.get("traversal_time_s") if ok else None, "reference length": r["reference_m"],
+            "problem": r["problem"], "problem set": r["problem_set"], "seed": r["seed"]})
+    for m, planners in by_map.items():
+        p = write_ompl_log(log_dir / f"{m}.log", m, dict(sorted(planners.items())), props, time_limit_s=max(budgets),
+                           setup=f"gaplan_mj scripts/bench.py on {m}: every planner on the same C-space, judged by exact clearance")
+        written.append(str(p))
+    return written
 
 
 # ----------------------------------------------------------------------------- report
 
 
-def write_markdown(res: dict, path: Path, plot_dir: Path) -> None:
+TQ_PLANNERS = [("gaplan-default", ""), ("ompl-bitstar", "simplified"), ("ompl-abitstar", "simplified"), ("ompl-aitstar", "simplified"),
+               ("ompl-informed_rrtstar", "simplified"), ("ompl-rrtstar", "simplified")]
+CONST_PLANNERS = [("gaplan-default", "", "gaplan default, own stop"), ("gaplan-seeding", "", "gaplan seeding alone"),
+                  ("gaplan-seed-preset", "", "gaplan `seed` preset"), ("astar8", "", "A* 8-conn."), ("astar8-sp", "", "A* + string pulling"),
+                  ("astar8-sp-bspline", "", "A* + s.p. + B-spline"), ("ompl-rrtconnect", "simplified", "RRT-Connect + simplify")]
+
+
+def _agg(agg, where, pset, planner, variant, budget):
+    for a in agg:
+        if (a["where"], a["problem_set"], a["planner"], a["variant"], a["budget_s"]) == (where, pset, planner, variant, budget):
+            return a
+    return None
+
+
+def _cell(a, key="median_length_ratio", fmt="{:.3f}"):
+    if a is None:
+        return "—"
+    v = a.get(key)
+    s = "—" if v is None else fmt.format(v)
+    return f"{s} ({a['success_rate']:.0%})"
+
+
+def time_quality_plot(agg, where, pset, budgets, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    P = res["planners"]
-    maps = list(dict.fromkeys(r["map"] for r in P))
-    names = ["gaplan-default", "gaplan-seed", "astar8", "astar8-smoothed", "ompl-rrtstar", "ompl-bitstar"]
-    lines = ["# Benchmarks", "", f"Made by `python scripts/bench.py{' --quick' if res['quick'] else ''}` on {res['machine']}; "
-             "raw figures in `docs/results/bench.json`. Medians over runs; OMPL planners get gaplan `default`'s median wall time "
-             "on each problem. Length ratio = path length / fast-marching geodesic on the same C-space. A path counts as a "
-             "success only if collision-free for the robot disc, judged by an exact C-space to within 1 cm. "
-             f"OMPL: {res.get('ompl', 'installed')}.", ""]
-
-    def cell(r, k, fmt):
-        return "—" if r is None or r.get(k) is None else fmt.format(r[k])
-
-    for title, key, fmt in (("Success rate", "success_rate", "{:.0%}"), ("Median length ratio", "median_length_ratio", "{:.3f}"),
-                            ("Median plan time [s]", "median_time_s", "{:.3f}"), ("Median min clearance [m]", "median_min_clearance_m", "{:.3f}"),
-                            ("Median max curvature [1/m]", "median_max_curvature", "{:.1f}")):
-        lines += [f"## {title}", "", "| map | " + " | ".join(names) + " |", "| --- |" + " --- |" * len(names)]
-        for m in maps:
-            row = {r["planner"]: r for r in P if r["map"] == m}
-            lines.append(f"| {m} | " + " | ".join(cell(row.get(n), key, fmt) for n in names) + " |")
-        lines.append("")
-    f = res["fitness"]
-    lines += ["## Fitness throughput", "", f"One `seed` run's {f['ga']['evaluations']} GA evaluations: vectorised {f['ga']['vectorised_s']:.2f} s, "
-              f"per-individual loop {f['ga']['loop_s']:.2f} s — **{f['ga']['speedup']:.1f}×** ({f['ga']['evals_per_s_vectorised']:.0f} vs "
-              f"{f['ga']['evals_per_s_loop']:.0f} evaluations/s). Its random-initialisation candidates: {f['init']['speedup']:.1f}×.", ""]
-    c = res["cspace"]
-    big = [k for k in c if k.endswith("_dense") and "x" in k]
-    if big:
-        n = big[0].split("_")[0]
-        lines += [f"Dense against sparse C-space on a {n} map: dense {c[n + '_dense']['memory_MB']:.0f} MB, {c[n + '_dense']['clearance_100k_s'] * 1e3:.1f} ms per 100k queries; "
-                  f"sparse {c[n + '_sparse']['memory_MB']:.0f} MB, {c[n + '_sparse']['clearance_100k_s'] * 1e3:.0f} ms per 100k queries.", ""]
-    s = res["tracking"]
-    lines += ["## Tracking", "", "| scenario | controller | reach / minimum time | max / RMS crosstrack [mm] | collisions | × real time |", "| --- | --- | --- | --- | --- | --- |"]
-    for ctl in ("pid", "p_leader"):
-        for name, r in s.get(ctl, {}).items():
-            lines.append(f"| {name} | {ctl} | {r['time_ratio']:.2f} | {r['max_crosstrack_m'] * 1e3:.1f} / {r['rms_crosstrack_m'] * 1e3:.1f} | {r['collisions']} | {r['realtime_factor']:.0f} |")
-    bare = s.get("bare_steps_per_s", {})
-    if bare:
-        lines += ["", "Bare stepping rate of the compiled scene (the ceiling): " + ", ".join(f"{k} {v['sensors_every_step']:.0f} steps/s" for k, v in bare.items()) + "."]
-    sc = res["scaling"]
-    lines += ["", "## Scaling", "", "| map cells | C-space | build [s] | plan [s] | peak memory [MB] | waypoints |", "| --- | --- | --- | --- | --- | --- |"]
-    for n, r in sc["plan_vs_map_size"].items():
-        lines.append(f"| {n}² | {r['representation']} | {r['cspace_s']:.2f} | {r['plan_s']:.3f} | {r['peak_MB']:.0f} | {r['waypoints']} |")
-    lines += ["", f"| errand [m] ({'1000' if res['quick'] else '1500'}² map) | plan [s] | path length [m] | waypoints |", "| --- | --- | --- | --- |"]
-    for L, r in sc["plan_vs_path_length_m"].items():
-        lines.append(f"| {L} | {r['plan_s']:.3f} | {r['length_m']:.1f} | {r['waypoints']} |")
-    lines += ["", "| wall geoms | steps/s (sensors off) |", "| --- | --- |"] + [f"| {k} | {v:.0f} |" for k, v in sc["steps_per_s_vs_wall_geoms"].items()]
-    # plots
-    plot_dir.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
-    for i, n in enumerate(names):
-        xs, ys = [], []
-        for j, m in enumerate(maps):
-            r = next((r for r in P if r["map"] == m and r["planner"] == n), None)
-            if r and r["median_length_ratio"] is not None:
-                xs.append(j + (i - 2.5) * 0.12)
-                ys.append(r["median_length_ratio"])
-        ax.plot(xs, ys, "o", label=n, ms=5)
-    ax.set_xticks(range(len(maps)), maps, rotation=30, fontsize=7)
-    ax.set_ylabel("median length / geodesic")
-    ax.axhline(1.0, color="0.6", lw=0.8)
-    ax.legend(fontsize=7, ncol=3)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=110, sharex=True)
+    for planner, variant in TQ_PLANNERS:
+        xs, ys, ss = [], [], []
+        for b in budgets:
+            a = _agg(agg, where, pset, planner, variant, b)
+            if a is None:
+                continue
+            # x: the wall time actually taken (a planner may overrun a small budget)
+            xs.append(max(a["median_plan_time_s"] or b, 1e-3))
+            ys.append(a["median_length_ratio"] if a["median_length_ratio"] is not None else np.nan)
+            ss.append(100 * a["success_rate"])
+        label = planner.replace("ompl-", "") + (" + simplify" if variant == "simplified" else "")
+        ax1.plot(xs, ys, "o-", ms=4, label=label)
+        ax2.plot(xs, ss, "o-", ms=4, label=label)
+    for planner, variant, label in (("astar8-sp", "", "A* + string pulling"),):
+        a = _agg(agg, where, pset, planner, variant, None)
+        if a is not None and a["median_length_ratio"] is not None:
+            ax1.plot([a["median_plan_time_s"]], [a["median_length_ratio"]], "k*", ms=9, label=label)
+    ax1.axhline(1.0, color="0.6", lw=0.8)
+    ax1.set_xscale("log")
+    ax1.set_ylabel("median length / exact shortest")
+    ax2.set_ylabel("success [%]")
+    ax2.set_ylim(0, 105)
+    ax2.set_xlabel("median wall time of the plan [s] (one point per budget: " + ", ".join(f"{b:g}" for b in budgets) + " s)")
+    ax1.set_title(f"{SET_TITLES.get(where, where)}: {pset} pairs", fontsize=10)
+    ax1.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(plot_dir / "bench_length_ratio.png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(5, 3.4), dpi=110)
-    ns = list(sc["plan_vs_map_size"])
-    ax.plot(ns, [sc["plan_vs_map_size"][n]["cspace_s"] for n in ns], "o-", label="C-space build")
-    ax.plot(ns, [sc["plan_vs_map_size"][n]["plan_s"] for n in ns], "s-", label="plan")
-    ax.set_xlabel("map side [cells]")
-    ax.set_ylabel("s")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(plot_dir / "bench_scaling.png")
-    plt.close(fig)
-    lines += ["", "![median length ratio by planner and map](img/bench_length_ratio.png)", "", "![C-space build and plan time against map size](img/bench_scaling.png)", ""]
-    path.write_text("\n".join(lines) + "\n")
 
 
-def main():
+def write_markdown(res: dict, md: Path, img_dir: Path, img_rel: str) -> None:
+    agg, budgets = res["aggregates"], res["budgets"]
+    sets = [s for s in ("lab", "ros", "movingai") if any(a["where"] == s for a in agg)]
+    L = ["# Planner benchmark", "",
+         f"Made by `{res['command']}` on {res['machine']} ({res['date']}); every run is a line of `bench_runs.jsonl` "
+         f"({res['n_runs']} runs), aggregates in `bench.json`, OMPL benchmark logs in `ompl_logs/` (load them with "
+         "`ompl_benchmark_statistics.py LOG -d bench.db` and open the database in Planner Arena). Method: `scripts/bench.py`'s docstring.", "",
+         f"OMPL: {res['ompl']}.", "",
+         "**Reference** = the exact shortest path of the disc among the square cells (tangent graph, `gaplan_mj.tangent`) at the judged "
+         "radius (radius − 1 cm), so no accepted path can be shorter; **length ratio** = path length / reference. **Success** = the path "
+         "handed on keeps radius − 1 cm everywhere by the exact clearance. Medians over successful runs; success rate in brackets. "
+         f"Runs below 0.999 × reference: **{res['below_reference']}**.", ""]
+    L += ["## Problem sets", "", "| map | map set | fixed | random | `.scen` | C-space build [s] | `gaplan-run --no-sim` end to end [s] |",
+          "| --- | --- | --- | --- | --- | --- | --- |"]
+    for m, info in res["maps"].items():
+        e = res["end_to_end"].get(m, {})
+        L.append(f"| {m} | {info['map_set']} | {info['fixed']} | {info['random']} | {info['scen']} | {info['cspace_s']:.2f} | "
+                 f"{e.get('wall_s', float('nan')):.2f} |")
+    if res["scen_counts"]:
+        L += ["", "`.scen` pairs: " + "; ".join(f"{m}: {c['rows']} rows, {c['in_band']} with an optimal length of 3–40 m, "
+                                             f"{c['infeasible_for_disc']} of those infeasible for the disc, {c['used']} used"
+                                             for m, c in res["scen_counts"].items()) + "."]
+        octs = [(r["octile_m"], r["reference_m"]) for r in res["references"] if r["octile_m"]]
+        if octs:
+            q = statistics.median(ref / o for o, ref in octs)
+            L += ["", f"On those pairs our reference (disc, any angle) is a median {q:.3f} × the file's optimal octile length "
+                      "(a point on the 8-connected grid)."]
+    for s in sets:
+        for pset in ("random", "fixed", "scen"):
+            if not any(a["where"] == s and a["problem_set"] == pset for a in agg):
+                continue
+            L += ["", f"## {SET_TITLES[s]} — {pset} pairs: time against quality", "",
+                  "Median length ratio (success rate) at each budget; `gaplan-default` runs with `planner.time_budget_s` = budget "
+                  "(its median actual time in the last column: it finishes its generation and validation, so it can overrun a "
+                  "small budget), OMPL planners with that solve time, then simplified.", "",
+                  "| budget [s] | " + " | ".join(p.replace("ompl-", "") for p, _ in TQ_PLANNERS) + " | gaplan time [s] |",
+                  "| --- |" + " --- |" * (len(TQ_PLANNERS) + 1)]
+            for b in budgets:
+                g = _agg(agg, s, pset, "gaplan-default", "", b)
+                g_time = f"{g['median_plan_time_s']:.3f}" if g else "—"
+                L.append(f"| {b:g} | " + " | ".join(_cell(_agg(agg, s, pset, p, v, b)) for p, v in TQ_PLANNERS) + f" | {g_time} |")
+            L += ["", "| planner | length ratio (success) | plan time [s] | traversal time [s] | min clearance [m] | max curvature [1/m] | angle / length [rad/m] | cusps |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+            rows_c = CONST_PLANNERS + [(p, v, f"{p.replace('ompl-', '')} + simplify @ 1 s") for p, v in TQ_PLANNERS[1:]] + \
+                [(p, "raw", f"{p.replace('ompl-', '')} raw @ 1 s") for p, _ in TQ_PLANNERS[1:2]]
+            for p, v, label in rows_c:
+                a = _agg(agg, s, pset, p, v, 1.0 if (p in dict(TQ_PLANNERS) and p != "gaplan-default") else None)
+                if a is None:
+                    continue
+                f = lambda k, fm: "—" if a.get(k) is None else fm.format(a[k])  # noqa: E731
+                L.append(f"| {label} | {_cell(a)} | {f('median_plan_time_s', '{:.3f}')} | {f('median_traversal_time_s', '{:.2f}')} | "
+                         f"{f('median_min_clearance_m', '{:.3f}')} | {f('median_max_curvature', '{:.1f}')} | {f('median_angle_over_length', '{:.3f}')} | "
+                         f"{f('median_cusps', '{:.0f}')} |")
+            if pset == "random":
+                L += ["", f"![time against quality, {SET_TITLES[s]}, random pairs]({img_rel}/bench_tq_{s}.png)"]
+    L += ["", "## What the GA adds over its own seeding", "",
+          "Same problem and seed: the seeding alone (routes, string pulling, the best seed's spline; no generations) against "
+          "`default` with its own stopping rule.", "",
+          "| map set | pairs | seeding ratio | default ratio | median length change | median traversal-time change |", "| --- | --- | --- | --- | --- | --- |"]
+    for k, v in res["ga_over_seeding"].items():
+        if v["pairs"]:
+            L.append(f"| {SET_TITLES.get(k, k)} | {v['pairs']} | {v['median_seeding_ratio']:.4f} | {v['median_default_ratio']:.4f} | "
+                     f"{v['median_length_change_pct']:+.2f} % | {v['median_time_change_pct']:+.2f} % |")
+    if res["defects"]:
+        L += ["", "## Runs below 0.999 × reference (defects of the reference)", "", "| problem | planner | ratio |", "| --- | --- | --- |"]
+        L += [f"| {d['problem']} | {d['planner']} {d['variant']} @ {d['budget_s']} | {d['length_ratio']:.4f} |" for d in res["defects"][:50]]
+    L.append("")
+    md.parent.mkdir(parents=True, exist_ok=True)
+    md.write_text("\n".join(L))
+
+
+# ----------------------------------------------------------------------------- main
+
+
+def render(src: Path, res_dir: Path, md: Path, img_dir: Path, img_rel: str) -> None:
+    import shutil
+
+    res = json.loads((src / "bench.json").read_text())
+    if src.resolve() != res_dir.resolve():
+        shutil.copy(src / "bench_runs.jsonl", res_dir / "bench_runs.jsonl")
+        shutil.rmtree(res_dir / "ompl_logs", ignore_errors=True)
+        shutil.copytree(src / "ompl_logs", res_dir / "ompl_logs")
+        res["ompl_logs"] = [str(res_dir / "ompl_logs" / Path(p).name) for p in res["ompl_logs"]]
+        (res_dir / "bench.json").write_text(json.dumps(res, indent=1, default=float))
+    for s in ("lab", "ros", "movingai"):
+        if any(a["where"] == s and a["problem_set"] == "random" for a in res["aggregates"]):
+            time_quality_plot(res["aggregates"], s, "random", res["budgets"], img_dir / f"bench_tq_{s}.png")
+    write_markdown(res, md, img_dir, img_rel)
+    print(f"rendered {md} from {src}")
+
+
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a subset that finishes in under two minutes")
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "bench.json")
-    ap.add_argument("--markdown", type=Path, default=ROOT / "docs" / "benchmarks.md")
-    ap.add_argument("--sections", default="planners,fitness,cspace,tracking,scaling",
-                    help="comma-separated subset to measure (the rest comes from --reuse)")
-    ap.add_argument("--reuse", type=Path, help="an earlier JSON whose other sections are kept")
+    ap.add_argument("--quick", action="store_true", help="one fixed, two random and two .scen pairs per map, budgets 0.1 and 0.5 s, one seed")
+    ap.add_argument("--out", type=Path, help="write everything under this folder (default: docs/ for a full run, runs/bench-quick/ with --quick)")
+    ap.add_argument("--maps", default=",".join(MAPS), help="comma-separated subset of " + ", ".join(MAPS))
+    ap.add_argument("--workers", type=int, default=2, help="problems run in parallel (each planner is single-threaded)")
+    ap.add_argument("--random", type=int, default=20, help="random pairs per map")
+    ap.add_argument("--scen", type=int, default=10, help=".scen pairs per MovingAI map")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds per fixed pair (random and .scen pairs: one each, the pairs vary)")
+    ap.add_argument("--no-ompl", action="store_true", help="skip the C++ OMPL rows")
+    ap.add_argument("--render", type=Path, metavar="DIR", help="measure nothing: copy DIR's bench.json, bench_runs.jsonl and ompl_logs/ "
+                    "to the output folder and remake the tables and plots there")
     args = ap.parse_args()
-    want = set(args.sections.split(","))
-    import platform
-
-    import bench_cspace
-    import bench_fitness
-    import bench_sim
-
-    res = json.loads(args.reuse.read_text()) if args.reuse else {}
-    res.update({"quick": args.quick, "machine": f"{platform.machine()}, {platform.python_version()}, 2 cores"})
-    if "planners" in want:
-        try:
-            import ompl  # noqa: F401
-
-            res["ompl"] = "installed"
-        except ImportError:
-            res["ompl"] = "not installed: its rows are skipped (pip install ompl)"
-        res["planners"] = bench_planners(args.quick)
-    if "fitness" in want:
-        pb, scn, X_init, X_ga = bench_fitness.capture("s3")
-        from gaplan_mj.planner import PathFitness
-
-        fit = PathFitness(pb, X_ga.shape[1] // 2, scn.planner)
-        reps = 1 if args.quick else 3
-        res["fitness"] = {"ga": bench_fitness.compare(fit, X_ga, 40, reps), "init": bench_fitness.compare(fit, X_init[: len(X_ga)], 40, reps)}
-        res["fitness_speedup_vs_loop"] = res["fitness"]["ga"]["speedup"]
-    if "cspace" in want:
-        sys.argv = ["bench_cspace"] + (["--quick"] if args.quick else [])
-        import contextlib
-        import io
-
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            bench_cspace.main()
-        res["cspace"] = json.loads(buf.getvalue())
-    if "tracking" in want:
-        tracking = {"pid": {}, "p_leader": {}, "bare_steps_per_s": {}}
-        for name in ("s1", "s2", "s3"):
-            tracking["pid"][name], pbn = bench_sim.drive(name)
-            if not args.quick:
-                tracking["p_leader"][name], _ = bench_sim.drive(name, ["controller.type=p_leader", "sim.max_time=900"])
-            tracking["bare_steps_per_s"][name] = bench_sim.bare_rate(pbn, 1.0 if args.quick else 5.0)
-        res["tracking"] = tracking
-        res["sim_realtime_factor"] = {k: v["realtime_factor"] for k, v in tracking["pid"].items()}
-    if "scaling" in want:
-        res["scaling"] = bench_scaling(args.quick)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=1, default=float))
-    write_markdown(res, args.markdown, args.markdown.parent / "img")
-    print(f"wrote {args.out} and {args.markdown}")
+    names = [m for m in args.maps.split(",") if m]
+    for m in names:
+        if m not in MAPS:
+            sys.exit(f"bench.py: error: --maps: unknown map {m!r}; choose from {', '.join(MAPS)}")
+    quick = args.quick
+    if args.out is None and not quick:
+        res_dir, md, img_dir, img_rel = ROOT / "docs" / "results", ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "img", "img"
+    else:
+        base = args.out or ROOT / "runs" / "bench-quick"
+        res_dir, md, img_dir, img_rel = base, base / "benchmarks.md", base / "img", "img"
+    res_dir.mkdir(parents=True, exist_ok=True)
+    if args.render:
+        render(args.render, res_dir, md, img_dir, img_rel)
+        return
+    budgets = (0.1, 0.5) if quick else BUDGETS
+    OPTS.update({"budgets": budgets, "seed_preset": True, "ompl_planners": list(ANYTIME) + ["rrtconnect"]})
+    ompl_note = "skipped (--no-ompl)"
+    if not args.no_ompl:
+        exe, why = ompl_cpp.build(ROOT / "bench" / "ompl_grid", ROOT / "bench" / "ompl_grid" / "build")
+        OPTS["ompl_exe"] = exe
+        ompl_note = f"C++, Debian's libompl-dev, {', '.join(OPTS['ompl_planners'])}" if exe else f"not run: {why}"
+        if exe is None:
+            print(f"bench.py: OMPL rows skipped: {why}", flush=True)
+    t_all = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="gaplan-bench-") as tmpd:
+        tmp = Path(tmpd)
+        OPTS["work"] = str(tmp)
+        prepare_maps(names, tmp)
+        probs, scen_counts = problem_sets(names, 2 if quick else args.random, 2 if quick else args.scen, 1 if quick else None)
+        seeds_fixed = [0] if quick else list(range(args.seeds))
+        tasks = [(p, seeds_fixed if p.problem_set == "fixed" else [0]) for p in probs]
+        # the longest first, so the pool does not wait on a straggler at the end
+        tasks.sort(key=lambda t: -np.linalg.norm(np.subtract(t[0].goal_xy_m, t[0].start_xy_m)) * len(t[1]))
+        rows, refs = [], []
+        runs_path = res_dir / "bench_runs.jsonl"
+        with open(runs_path, "w") as fh, mp.get_context("fork").Pool(args.workers) as pool:
+            for k, (rs, ref) in enumerate(pool.imap_unordered(run_problem, tasks), 1):
+                rows += rs
+                refs.append(ref)
+                for r in rs:
+                    fh.write(json.dumps(r, default=float) + "\n")
+                fh.flush()
+                print(f"[{k}/{len(tasks)}] {ref['problem']}: reference {ref['reference_m']:.3f} m ({ref['reference_s']:.2f} s), {len(rs)} runs, "
+                      f"{time.perf_counter() - t_all:.0f} s", flush=True)
+        e2e = end_to_end(names, tmp, 1 if quick else 3)
+    agg = aggregate(rows)
+    defects = sorted(({k: r[k] for k in ("problem", "planner", "variant", "budget_s", "seed", "length_ratio")} for r in rows
+                      if r["success"] and r["length_ratio"] < 0.999), key=lambda d: d["length_ratio"])
+    counts = defaultdict(lambda: defaultdict(int))
+    for p in probs:
+        counts[p.map_name][p.problem_set] += 1
+    res = {
+        "command": "python scripts/bench.py" + (" --quick" if quick else "") + (f" --out {args.out}" if args.out else ""),
+        "machine": f"{platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, {args.workers} workers",
+        "date": time.strftime("%Y-%m-%d"), "ompl": ompl_note, "budgets": list(budgets), "n_runs": len(rows), "wall_s": time.perf_counter() - t_all,
+        "maps": {m: {"map_set": MAP_STATE[m].map_set, "cspace_s": MAP_STATE[m].cspace_s, "fixed": counts[m]["fixed"], "random": counts[m]["random"],
+                     "scen": counts[m]["scen"], "bitmap_shrink_m": MAP_STATE[m].bitmap.shrink_m if MAP_STATE[m].bitmap else None} for m in names},
+        "scen_counts": scen_counts, "end_to_end": e2e, "references": refs, "aggregates": agg, "ga_over_seeding": ga_over_seeding(rows),
+        "below_reference": len(defects), "defects": defects,
+    }
+    res["ompl_logs"] = write_logs(rows, res_dir / "ompl_logs", budgets)
+    for s in ("lab", "ros", "movingai"):
+        if any(a["where"] == s and a["problem_set"] == "random" for a in agg):
+            time_quality_plot(agg, s, "random", budgets, img_dir / f"bench_tq_{s}.png")
+    (res_dir / "bench.json").write_text(json.dumps(res, indent=1, default=float))
+    write_markdown(res, md, img_dir, img_rel)
+    print(f"wrote {runs_path}, {res_dir / 'bench.json'}, {md}; {len(rows)} runs, {len(defects)} below 0.999 x reference, "
+          f"{time.perf_counter() - t_all:.0f} s")
 
 
 if __name__ == "__main__":

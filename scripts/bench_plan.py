@@ -2,8 +2,9 @@
 
     python scripts/bench_plan.py [--seeds 5] [--out runs/bench_plan.json]
 
-* s1-s3 with the `default` preset over seeds 0..N-1: length / fast-marching geodesic,
-  plan time;
+* s1-s3 with the `default` preset over seeds 0..N-1: length / the exact shortest
+  length (`gaplan_mj.tangent`) at the radius the planner's 1 cm accuracy allows
+  (radius - 1 cm, a true lower bound: see scripts/bench.py), plan time;
 * the fixed pairs of scenarios/benchmark_pairs.yaml on the public maps;
 * the `seed` preset (Table 2, literally) on s1-s3 with seed 1, for the README's table
   next to the report's Table 5, and the same with `grow_waypoints` (the report's own
@@ -22,9 +23,10 @@ import numpy as np
 import yaml
 
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.geodesic import geodesic_length
+from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
 from gaplan_mj.planner import plan
 from gaplan_mj.problem import build_problem
+from gaplan_mj.tangent import shortest_path
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"
@@ -54,8 +56,9 @@ def main():
     for name in ("s1", "s2", "s3"):
         scn = load_scenario(SC / f"{name}.yaml")
         pb = build_problem(scn)
-        ref = geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m)
-        res["scenarios"][name] = {"geodesic_m": ref, **summarise([one(pb, scn.planner, s, ref) for s in range(args.seeds)])}
+        ref = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M).length_m
+        full = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m).length_m
+        res["scenarios"][name] = {"reference_m": ref, "shortest_m": full, **summarise([one(pb, scn.planner, s, ref) for s in range(args.seeds)])}
         row = {}
         for label, over in (("seed", []), ("seed+grow", ["planner.grow_waypoints=true"])):
             s2 = load_scenario(SC / f"{name}.yaml", ["planner.preset=seed", *over])
@@ -67,7 +70,7 @@ def main():
         runs = []
         for p in m["pairs"]:
             scn = parse_scenario({"map": m["map"], "units": "metres", "start": p["start"], "goal": p["goal"]}, source=mname, base_dir=SC)
-            runs.append({**one(build_problem(scn), scn.planner, 1, p["geodesic_m"]), "pair": p})
+            runs.append({**one(build_problem(scn), scn.planner, 1, p["reference_m"]), "pair": p})
         res["maps"][mname] = summarise(runs)
         print(mname, json.dumps({k: v for k, v in res["maps"][mname].items() if k != "runs"}), flush=True)
     for name, row in res["seed_preset"].items():

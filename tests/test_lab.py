@@ -5,7 +5,7 @@ import pytest
 
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario
-from gaplan_mj.geodesic import geodesic_length
+from gaplan_mj.tangent import shortest_path
 from gaplan_mj.problem import build_problem
 
 TABLE5 = {"s1": 434.59, "s2": 478.47, "s3": 351.656}
@@ -16,7 +16,7 @@ def test_shortest_path_within_ten_percent_of_table5(name):
     pb = build_problem(load_scenario(SCENARIOS / f"{name}.yaml"))
     g = pb.grid
     assert (g.width, g.height, g.resolution_m) == (441, 539, 0.02)
-    L_cells = geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m) / g.resolution_m
+    L_cells = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m).length_m / g.resolution_m
     assert abs(L_cells / TABLE5[name] - 1.0) <= 0.10
     line = pb.start_xy_m + np.linspace(0, 1, 500)[:, None] * (pb.goal_xy_m - pb.start_xy_m)
     assert not pb.cspace.is_free(line).all()

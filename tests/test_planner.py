@@ -63,14 +63,17 @@ def test_vectorised_fitness_equals_the_loop():
 
 @pytest.mark.parametrize("name", ["s1", "s2", "s3"])
 def test_default_preset_is_near_the_geodesic(name):
-    from gaplan_mj.geodesic import geodesic_length
+    from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
+    from gaplan_mj.tangent import shortest_path
 
     scn = load_scenario(SCENARIOS / f"{name}.yaml")
     pb = build_problem(scn)
-    ref = geodesic_length(pb.cspace, pb.start_xy_m, pb.goal_xy_m)
+    ref = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m).length_m
+    judged = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M).length_m
     r = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
     assert r.feasible and r.status == "planned" and r.collisions == 0
     assert r.length_m <= 1.05 * ref
+    assert r.length_m >= 0.999 * judged  # never shorter than what its 1 cm accuracy allows
     assert r.min_clearance_m >= pb.radius_m - 1e-6
     # the final spline is re-validated at 4x density
     fit = PathFitness(pb, r.n_waypoints, scn.planner)

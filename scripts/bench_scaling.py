@@ -1,0 +1,125 @@
+"""Scaling: plan time and peak memory against map size and errand length; simulation
+steps per second against the number of wall geoms.
+
+    python scripts/bench_scaling.py [--quick] [--out runs/bench_scaling.json]
+
+The maps are synthetic offices (0.05 m cells, 4 m rooms with 0.8 m doors, sparse
+clutter), so any size can be made.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from gaplan_mj.config import parse_scenario
+from gaplan_mj.maps import OccupancyGrid
+from gaplan_mj.planner import plan
+from gaplan_mj.problem import build_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def office(n: int, seed: int = 0) -> OccupancyGrid:
+    rng = np.random.default_rng(seed)
+    occ = np.zeros((n, n), np.int8)
+    step = 80
+    for k in range(0, n, step):
+        occ[k : k + 2, :] = 100
+        occ[:, k : k + 2] = 100
+    occ[rng.random((n, n)) < 0.001] = 100
+    walls = np.arange(n) % step < 2
+    for k in range(step // 2, n, step):  # 0.8 m doors in every wall of every room
+        occ[np.ix_(walls, np.arange(k - 8, min(k + 8, n)))] = 0
+        occ[np.ix_(np.arange(k - 8, min(k + 8, n)), walls)] = 0
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = 100
+    return OccupancyGrid(occ, 0.05)
+
+
+def errand(grid: OccupancyGrid, length_m: float):
+    """From the centre of the first room to a room centre about ``length_m`` away
+    diagonally (room centres are 4 m apart)."""
+    a = np.array([2.0, 2.0])
+    k = max(1, int(round(length_m / math.sqrt(2) / 4.0)))
+    k = min(k, int(grid.size_m[0] // 4.0) - 1)
+    return a, a + 4.0 * k
+
+
+def plan_on(grid, a, b, seed=1):
+    occ = grid.occupancy.copy()
+    for p in (a, b):  # keep clutter off the errand's ends
+        c = grid.world_to_cell(p)
+        occ[c[1] - 12 : c[1] + 13, c[0] - 12 : c[0] + 13] = 0
+    grid = OccupancyGrid(occ, grid.resolution_m)
+    scn = parse_scenario({"map": {"grid": ["."], "resolution": grid.resolution_m}, "units": "metres", "start": [0, 0], "goal": [0, 0]}, source="scaling")
+    scn = scn.model_copy(update={"start": tuple(a), "goal": tuple(b)})
+    tracemalloc.start()
+    t = time.perf_counter()
+    pb = build_problem(scn, grid=grid)
+    t_cs = time.perf_counter() - t
+    r = plan(pb, scn.planner, np.random.default_rng(seed), keep_population=False)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {"cspace_s": t_cs, "plan_s": r.time_s, "peak_MB": peak / 2**20, "feasible": r.feasible, "length_m": r.length_m,
+            "representation": pb.cspace.representation, "waypoints": r.n_waypoints}
+
+
+def bench_scaling(quick: bool) -> dict:
+    sizes = (500, 1000) if quick else (500, 1000, 2000, 3000, 4000)
+    by_size = {}
+    for n in sizes:
+        g = office(n)
+        a, b = errand(g, 0.6 * n * 0.05)
+        by_size[n] = plan_on(g, a, b)
+        print("size", n, by_size[n], flush=True)
+    g = office(1000 if quick else 1500)
+    by_len = {}
+    for L in ((10, 20) if quick else (10, 20, 40, 70)):
+        a, b = errand(g, float(L))
+        by_len[L] = plan_on(g, a, b)
+        print("length", L, by_len[L], flush=True)
+    import mujoco
+
+    from gaplan_mj.scene import build_scene
+
+    by_geoms = {}
+    rng = np.random.default_rng(0)
+    for k in ((10, 100, 1000) if quick else (10, 100, 300, 1000, 3000)):
+        occ = np.zeros((400, 400), np.int8)
+        placed = 0
+        while placed < k:  # isolated single blocked cells: one box each
+            x, y = rng.integers(2, 398, 2)
+            if abs(x - 200) < 10 and abs(y - 200) < 10 or occ[y - 1 : y + 2, x - 1 : x + 2].any():
+                continue
+            occ[y, x] = 100
+            placed += 1
+        sc = build_scene(OccupancyGrid(occ, 0.05), np.array([10.0, 10.0]), 0.0)
+        m, d = sc.model, mujoco.MjData(sc.model)
+        m.opt.disableflags = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        n = 3000
+        t = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+        by_geoms[len(sc.walls_xyxy_m)] = n / (time.perf_counter() - t)
+    return {"plan_vs_map_size": by_size, "plan_vs_path_length_m": by_len, "steps_per_s_vs_wall_geoms": by_geoms}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="500 and 1000 cells only")
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench_scaling.json")
+    args = ap.parse_args()
+    res = bench_scaling(args.quick)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(res, indent=1, default=float))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
