@@ -510,6 +510,16 @@ def write_markdown(res: dict, md: Path, img_dir: Path, img_rel: str) -> None:
 # ----------------------------------------------------------------------------- main
 
 
+def output_paths(quick: bool, out: Path | None) -> tuple[Path, Path, Path, str]:
+    """Where a run writes ``(results dir, markdown, image dir, image dir relative to the
+    markdown)``: docs/ only for a full run without ``--out``; ``--quick`` and ``--out``
+    write under their own folder, so a trial run never replaces the published figures."""
+    if out is None and not quick:
+        return ROOT / "docs" / "results", ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "img", "img"
+    base = Path(out) if out is not None else ROOT / "runs" / "bench-quick"
+    return base, base / "benchmarks.md", base / "img", "img"
+
+
 def render(src: Path, res_dir: Path, md: Path, img_dir: Path, img_rel: str) -> None:
     import shutil
 
@@ -545,11 +555,7 @@ def main() -> None:
         if m not in MAPS:
             sys.exit(f"bench.py: error: --maps: unknown map {m!r}; choose from {', '.join(MAPS)}")
     quick = args.quick
-    if args.out is None and not quick:
-        res_dir, md, img_dir, img_rel = ROOT / "docs" / "results", ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "img", "img"
-    else:
-        base = args.out or ROOT / "runs" / "bench-quick"
-        res_dir, md, img_dir, img_rel = base, base / "benchmarks.md", base / "img", "img"
+    res_dir, md, img_dir, img_rel = output_paths(quick, args.out)
     res_dir.mkdir(parents=True, exist_ok=True)
     if args.render:
         render(args.render, res_dir, md, img_dir, img_rel)

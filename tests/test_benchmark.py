@@ -146,3 +146,18 @@ def test_metrics_by_hand():
     assert path_metrics(cs, back, 3.5, 0.2, 0.01)["cusps"] == 1
     wall = np.array([[0.1, 2.0], [5.0, 2.0]])  # starts 0.1 m from the map edge
     assert not path_metrics(cs, wall, 4.9, 0.2, 0.01)["success"]
+
+
+def test_quick_and_out_never_write_docs(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("gaplan_bench_script", ROOT / "scripts" / "bench.py")
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules["gaplan_bench_script"] = bench  # dataclasses look their module up there
+    spec.loader.exec_module(bench)
+    docs = (ROOT / "docs").resolve()
+    for quick, out in ((True, None), (True, tmp_path), (False, tmp_path)):
+        for p in bench.output_paths(quick, out)[:3]:
+            assert docs not in Path(p).resolve().parents and Path(p).resolve() != docs
+    res, md, img, _ = bench.output_paths(False, None)
+    assert md == ROOT / "docs" / "benchmarks.md" and res == ROOT / "docs" / "results"
