@@ -150,8 +150,20 @@ def smooth_like_gaplan(pb: PlanningProblem, xy: np.ndarray, degree: int = 3) -> 
 
 
 def run_problem(task) -> tuple[list[dict], dict]:
-    """Every planner on one problem; returns the run rows and the reference record."""
-    prob, seeds = task
+    """Every planner on one problem (none with ``seeds == []``: the reference alone);
+    returns the run rows and the reference record. A failure is caught and reported in
+    the record (``error``), so one problem cannot end a long run."""
+    prob = task[0]
+    try:
+        return _run_problem(*task)
+    except Exception as e:  # noqa: BLE001 - reported, counted, and shown in the markdown
+        import traceback
+
+        return [], {"problem": prob.name, "map": prob.map_name, "problem_set": prob.problem_set, "error": repr(e),
+                    "traceback": traceback.format_exc(limit=4)}
+
+
+def _run_problem(prob: Problem, seeds: list[int]) -> tuple[list[dict], dict]:
     M = MAP_STATE[prob.map_name]
     budgets = OPTS["budgets"]
     pb = replace(M.pb, start_xy_m=np.array(prob.start_xy_m), goal_xy_m=np.array(prob.goal_xy_m))
@@ -499,6 +511,8 @@ def write_markdown(res: dict, md: Path, img_dir: Path, img_rel: str) -> None:
         if v["pairs"]:
             L.append(f"| {SET_TITLES.get(k, k)} | {v['pairs']} | {v['median_seeding_ratio']:.4f} | {v['median_default_ratio']:.4f} | "
                      f"{v['median_length_change_pct']:+.2f} % | {v['median_time_change_pct']:+.2f} % |")
+    if res.get("errors"):
+        L += ["", "## Problems that failed to run", ""] + [f"- {e['problem']}: `{e['error']}`" for e in res["errors"]]
     if res["defects"]:
         L += ["", "## Runs below 0.999 × reference (defects of the reference)", "", "| problem | planner | ratio |", "| --- | --- | --- |"]
         L += [f"| {d['problem']} | {d['planner']} {d['variant']} @ {d['budget_s']} | {d['length_ratio']:.4f} |" for d in res["defects"][:50]]
@@ -547,6 +561,7 @@ def main() -> None:
     ap.add_argument("--scen", type=int, default=10, help=".scen pairs per MovingAI map")
     ap.add_argument("--seeds", type=int, default=3, help="seeds per fixed pair (random and .scen pairs: one each, the pairs vary)")
     ap.add_argument("--no-ompl", action="store_true", help="skip the C++ OMPL rows")
+    ap.add_argument("--resume", action="store_true", help="keep the problems already in the output's bench_runs.jsonl, run the rest")
     ap.add_argument("--render", type=Path, metavar="DIR", help="measure nothing: copy DIR's bench.json, bench_runs.jsonl and ompl_logs/ "
                     "to the output folder and remake the tables and plots there")
     args = ap.parse_args()
@@ -579,10 +594,19 @@ def main() -> None:
         tasks = [(p, seeds_fixed if p.problem_set == "fixed" else [0]) for p in probs]
         # the longest first, so the pool does not wait on a straggler at the end
         tasks.sort(key=lambda t: -np.linalg.norm(np.subtract(t[0].goal_xy_m, t[0].start_xy_m)) * len(t[1]))
-        rows, refs = [], []
+        rows, refs, errors = [], [], []
         runs_path = res_dir / "bench_runs.jsonl"
-        with open(runs_path, "w") as fh, mp.get_context("fork").Pool(args.workers) as pool:
+        if args.resume and runs_path.exists():
+            rows = [json.loads(line) for line in runs_path.read_text().splitlines() if line.strip()]
+            done = {r["problem"] for r in rows}
+            tasks = [(p, [] if p.name in done else s) for p, s in tasks]  # references only, for those done
+            print(f"resuming: {len(done)} problems kept from {runs_path}", flush=True)
+        with open(runs_path, "a" if args.resume else "w") as fh, mp.get_context("fork").Pool(args.workers) as pool:
             for k, (rs, ref) in enumerate(pool.imap_unordered(run_problem, tasks), 1):
+                if "error" in ref:
+                    errors.append(ref)
+                    print(f"[{k}/{len(tasks)}] {ref['problem']}: FAILED {ref['error']}", flush=True)
+                    continue
                 rows += rs
                 refs.append(ref)
                 for r in rs:
@@ -604,7 +628,7 @@ def main() -> None:
         "maps": {m: {"map_set": MAP_STATE[m].map_set, "cspace_s": MAP_STATE[m].cspace_s, "fixed": counts[m]["fixed"], "random": counts[m]["random"],
                      "scen": counts[m]["scen"], "bitmap_shrink_m": MAP_STATE[m].bitmap.shrink_m if MAP_STATE[m].bitmap else None} for m in names},
         "scen_counts": scen_counts, "end_to_end": e2e, "references": refs, "aggregates": agg, "ga_over_seeding": ga_over_seeding(rows),
-        "below_reference": len(defects), "defects": defects,
+        "below_reference": len(defects), "defects": defects, "errors": errors,
     }
     res["ompl_logs"] = write_logs(rows, res_dir / "ompl_logs", budgets)
     for s in ("lab", "ros", "movingai"):

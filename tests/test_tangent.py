@@ -11,6 +11,7 @@ from gaplan_mj.config import load_scenario
 from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M, CSpace
 from gaplan_mj.maps import OccupancyGrid
 from gaplan_mj.planner import plan
+from conftest import SCENARIOS
 from gaplan_mj.problem import build_problem
 
 
@@ -101,3 +102,36 @@ def test_no_planner_path_is_shorter_than_the_reference_at_the_judged_radius():
     assert r.length_m >= 0.999 * ref.length_m
     # and the lab's stored fast-marching length (354.8 cells) is an overestimate
     assert full.length_m < 354.8 * 0.02
+
+
+def test_round_a_single_corner_matches_the_closed_form():
+    """Wrapping one corner only (one orientation has no tangent points at all, which
+    once broke the arc step): tangent, arc, tangent round the circle at (3.5, 2.5)."""
+    cs = CSpace(_grid([(30, 50, 50, 70)]), 0.2)
+    s, g, c, rho = np.array([2.3, 3.0]), np.array([4.5, 0.8]), np.array([3.5, 2.5]), 0.2
+    r = tangent.shortest_path(cs, s, g)
+    ds, dg = float(np.linalg.norm(s - c)), float(np.linalg.norm(g - c))
+    between = math.acos(float(np.dot(s - c, g - c)) / (ds * dg))
+    # over the top and down the right side: the larger angle at the corner (the
+    # smaller one runs through the square)
+    theta = (2 * math.pi - between) - math.acos(rho / ds) - math.acos(rho / dg)
+    exact = math.sqrt(ds * ds - rho * rho) + math.sqrt(dg * dg - rho * rho) + rho * theta
+    assert r.circles >= 1
+    assert r.length_m == pytest.approx(exact, rel=1e-9)
+    assert cs.clearance_exact(r.xy_m).min() >= rho - 1e-6
+
+
+def test_one_circle_with_tangents_of_one_orientation_only():
+    """dao_arena at 0.5 m/cell: the shortest path wraps a single corner and only one
+    tangent from each end is free, so one orientation has no tangent points (this
+    case once crashed the arc step)."""
+    from gaplan_mj.config import parse_scenario
+
+    scn = parse_scenario({"map": {"file": "maps/movingai_dao_arena/arena.map", "resolution": 0.5}, "units": "metres",
+                          "start": [16.75, 17.25], "goal": [11.25, 16.75]}, source="dao_arena", base_dir=SCENARIOS)
+    pb = build_problem(scn)
+    r = tangent.shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M)
+    assert r.circles == 1
+    assert np.linalg.norm(pb.goal_xy_m - pb.start_xy_m) < r.length_m < 1.05 * np.linalg.norm(pb.goal_xy_m - pb.start_xy_m)
+    assert _polyline_length(r.xy_m) == pytest.approx(r.length_m, abs=2e-4)
+    assert pb.cspace.clearance_exact(r.xy_m).min() >= r.radius_m - 1e-6

@@ -367,6 +367,8 @@ def _search(cs: CSpace, clr: _Clearance, s: np.ndarray, g: np.ndarray, rho: floa
         step = 2 * math.pi / n_ang
         for o in (1.0, -1.0):
             sel = np.flatnonzero(po == o)
+            if sel.size < 2:  # no circle with two tangent points of this orientation
+                continue
             order = sel[np.lexsort((ang[sel], pc[sel]))]
             circ = pc[order]
             first = np.r_[True, circ[1:] != circ[:-1]]
