@@ -176,6 +176,8 @@ def _run_problem(prob: Problem, seeds: list[int]) -> tuple[list[dict], dict]:
               "reference_m": ref.length_m, "reference_full_radius_m": full.length_m, "reference_s": ref_s,
               "reference_circles": ref.circles, "octile_m": prob.octile_m,
               "reference_traversal_s": path_metrics(cs, ref.xy_m, ref.length_m, pb.radius_m, 1.0)["traversal_time_s"]}
+    if not seeds:  # a resumed run's finished problem: its reference record only
+        return [], refrec
     rows: list[dict] = []
 
     def emit(planner, variant, budget, seed, xy, plan_s, **extra):
