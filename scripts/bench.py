@@ -540,6 +540,8 @@ def render(src: Path, res_dir: Path, md: Path, img_dir: Path, img_rel: str) -> N
     import shutil
 
     res = json.loads((src / "bench.json").read_text())
+    if "rendered" not in res["command"]:
+        res["command"] += f"`, rendered here by `python scripts/bench.py --render {src.relative_to(ROOT) if src.is_relative_to(ROOT) else src}"
     if src.resolve() != res_dir.resolve():
         shutil.copy(src / "bench_runs.jsonl", res_dir / "bench_runs.jsonl")
         shutil.rmtree(res_dir / "ompl_logs", ignore_errors=True)
