@@ -25,3 +25,17 @@ def exact_clearance(grid, pts: np.ndarray) -> np.ndarray:
         e = np.maximum(np.abs(pts[i : i + 512, None, :] - cen[None]) - 0.5 * h, 0.0)
         out[i : i + 512] = np.sqrt((e * e).sum(axis=2)).min(axis=1)
     return out
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _cspace_cache_in_a_temporary_folder(tmp_path_factory):
+    """CLI runs in the tests cache C-spaces in a folder of their own, never the user's."""
+    import os
+
+    old = os.environ.get("GAPLAN_CACHE_DIR")
+    os.environ["GAPLAN_CACHE_DIR"] = str(tmp_path_factory.mktemp("cspace_cache"))
+    yield
+    if old is None:
+        os.environ.pop("GAPLAN_CACHE_DIR", None)
+    else:
+        os.environ["GAPLAN_CACHE_DIR"] = old

@@ -154,18 +154,25 @@ def test_exit_1_not_reached_and_0_no_sim(tmp_path):
 
 def test_exit_130_ctrl_c_leaves_a_valid_recording(tmp_path):
     import signal
+    import threading
     import time
 
-    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(SCENARIOS / "s2.yaml"), "--quiet",
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(SCENARIOS / "s2.yaml"),
                              "--set", "controller.type=p_leader", "--set", "sim.max_time=900",
                              "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 60
-    while not (tmp_path / "out.rrd").exists() and time.time() < deadline:
+    # Interrupt once the drive is under way, as its progress bar on stderr shows, however
+    # long planning took on a busy machine.
+    err: list[str] = []
+    reader = threading.Thread(target=lambda: err.extend(iter(lambda: proc.stderr.read(64), "")), daemon=True)
+    reader.start()
+    deadline = time.time() + 120
+    while "drive" not in "".join(err) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.1)
-    time.sleep(3.0)  # well into the slow p_leader drive
+    time.sleep(1.0)  # well into the slow p_leader drive
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=60)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
     assert proc.returncode == 130
     doc = json.loads((tmp_path / "out.json").read_text())
     assert doc["status"] == "interrupted" and doc["plan"]["feasible"]
@@ -183,7 +190,7 @@ def test_same_seed_same_run_different_seed_different_plan(tmp_path):
         return json.loads((d / "r.json").read_text()), d / "r.rrd"
 
     def strip(doc):
-        wall = {"wall_time_s", "time_s", "build_time_s", "realtime_factor", "rrd"}
+        wall = {"wall_time_s", "time_s", "build_time_s", "realtime_factor", "rrd", "timing", "cspace_cache"}
         return {k: (strip(v) if isinstance(v, dict) else v) for k, v in doc.items() if k not in wall}
 
     a, ra = once("a", 3)

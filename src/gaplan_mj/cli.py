@@ -31,6 +31,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--viewer", action="store_true", help="watch the run in MuJoCo's viewer (needs a display)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or table")
     p.add_argument("--no-pictures", action="store_true", help="skip the two PNG pictures")
+    p.add_argument("--no-cache", action="store_true",
+                   help="build the C-space without reading or writing the on-disk cache ($GAPLAN_CACHE_DIR, else ~/.cache/gaplan_mj/cspace)")
     return p
 
 
@@ -69,6 +71,7 @@ def _table(out) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from .config import load_scenario
+    from .cspace_cache import default_dir
     from .problem import build_problem
     from .run import RunOptions, run
 
@@ -77,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         overrides.append(f"planner.seed={args.seed}")
     try:
         scn = load_scenario(args.scenario, overrides)
-        problem = build_problem(scn)
+        problem = build_problem(scn, cache_dir=None if args.no_cache else default_dir())
         rrd = None if args.no_rrd else (args.out or Path("runs") / f"{scn.name}.rrd")
         summary = args.summary or Path("runs") / f"{scn.name}.json"
         for p in (rrd, summary, args.export_mjcf):

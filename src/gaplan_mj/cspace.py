@@ -121,9 +121,13 @@ class CSpace:
         representation: ``auto`` | ``dense`` | ``sparse``.
         max_memory_mb: Refuse (with a `ConfigError`) to build a representation whose
             estimated size is larger than this.
+        cache_dir: Read the built arrays from, and write them to, this on-disk cache
+            (`gaplan_mj.cspace_cache`); None builds without it. `cache_status` then says
+            ``hit``, ``miss`` or ``off``.
     """
 
-    def __init__(self, grid: OccupancyGrid, radius_m: float, representation: str = "auto", max_memory_mb: float | None = None):
+    def __init__(self, grid: OccupancyGrid, radius_m: float, representation: str = "auto", max_memory_mb: float | None = None,
+                 cache_dir=None):
         import time
 
         t0 = time.perf_counter()
@@ -148,12 +152,30 @@ class CSpace:
         # One ring of blocked cells stands for the outside of the map.
         self._blocked_pad = np.pad(blocked, 1, constant_values=True)
         self._origin_pad = np.asarray(grid.origin_xy_m, float) - grid.resolution_m
-        self._build_free_cells()
+        cached, key = None, None
+        self.cache_status = "off"
+        if cache_dir is not None:
+            from . import cspace_cache
+
+            key = cspace_cache.cache_key(blocked, grid.resolution_m, grid.origin_xy_m, self.radius_m, representation, self.subcell)
+            cached = cspace_cache.load(cache_dir, key)
+            if cached is not None and representation == "dense" and "field" not in cached:
+                cached = None
+            self.cache_status = "hit" if cached is not None else "miss"
+        if cached is not None:
+            self.free_cells = np.asarray(cached["free_cells"], bool)
+            self.labels = np.asarray(cached["labels"], np.int32)
+            self.n_components = int(cached["n_components"])
+        else:
+            self._build_free_cells()
         self._build_sparse()  # the boundary tree: the whole sparse C-space, and dense's exact fallback
         if representation == "dense":
-            self._build_dense()
+            self._set_dense(cached["field"] if cached is not None else self._dense_field())
         else:
             self._band_for(self.radius_m)  # every sparse collision test reads it
+        if self.cache_status == "miss":
+            arrays = {"free_cells": self.free_cells, "labels": self.labels, "field": self._field if representation == "dense" else None}
+            cspace_cache.store(cache_dir, key, arrays, self.n_components)
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ builders
@@ -175,14 +197,18 @@ class CSpace:
         self.labels, self.n_components = ndimage.label(self.free_cells, structure=four)
         self.labels = self.labels.astype(np.int32)
 
-    def _build_dense(self) -> None:
+    def _dense_field(self) -> np.ndarray:
+        """The exact distance [m] to the blocked squares at every lattice node, float32."""
         s = self.subcell
         fine = np.repeat(np.repeat(self._blocked_pad, s, axis=0), s, axis=1)
         bp = np.pad(fine, 1, constant_values=False)
         # A node is on a blocked square iff one of the four sub-squares around it is blocked.
         marked = bp[:-1, :-1] | bp[1:, :-1] | bp[:-1, 1:] | bp[1:, 1:]
-        self._node_m = self.resolution_m / s
-        self._field = (ndimage.distance_transform_edt(~marked) * self._node_m).astype(np.float32)
+        return (ndimage.distance_transform_edt(~marked) * (self.resolution_m / s)).astype(np.float32)
+
+    def _set_dense(self, field: np.ndarray) -> None:
+        self._node_m = self.resolution_m / self.subcell
+        self._field = field
         self._inv_node = 1.0 / self._node_m
         # a nearest-node reading is within half a lattice diagonal of the truth (+ float32)
         self.dense_error_m = 0.5 * math.sqrt(2.0) * self._node_m + 1e-6

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -20,6 +21,8 @@ class PlanningProblem:
     Attributes:
         start_xy_m, goal_xy_m: ``(2,)`` world positions in [m].
         radius_m: Planning disc radius in [m] (0.18 + margin).
+        timing_s: Wall time [s] of loading the map (``load_s``) and building or reading
+            the C-space (``cspace_s``).
     """
 
     scenario: Scenario
@@ -28,6 +31,7 @@ class PlanningProblem:
     start_xy_m: np.ndarray
     goal_xy_m: np.ndarray
     radius_m: float
+    timing_s: dict = field(default_factory=dict, compare=False)
 
     @property
     def start_cell(self) -> np.ndarray:
@@ -66,14 +70,18 @@ def to_world(scn: Scenario, grid: OccupancyGrid, xy, key: str) -> np.ndarray:
     return w
 
 
-def build_problem(scn: Scenario, grid: OccupancyGrid | None = None) -> PlanningProblem:
-    """Load the map, build the C-space, and check that start and goal are free."""
+def build_problem(scn: Scenario, grid: OccupancyGrid | None = None, cache_dir=None) -> PlanningProblem:
+    """Load the map, build the C-space (or read it from the on-disk cache in
+    ``cache_dir``), and check that start and goal are free."""
+    t0 = time.perf_counter()
     grid = grid if grid is not None else load_grid(scn)
+    t1 = time.perf_counter()
     radius = robot_radius_m(scn.robot.margin)
     try:
-        cs = CSpace(grid, radius, scn.map.representation, max_memory_mb=scn.map.max_memory_mb)
+        cs = CSpace(grid, radius, scn.map.representation, max_memory_mb=scn.map.max_memory_mb, cache_dir=cache_dir)
     except ConfigError as exc:
         raise ConfigError(f"{scn.source}: map: {exc}") from None
+    timing = {"load_s": t1 - t0, "cspace_s": time.perf_counter() - t1}
     pts = {}
     for key in ("start", "goal"):
         xy = getattr(scn, key)
@@ -87,4 +95,4 @@ def build_problem(scn: Scenario, grid: OccupancyGrid | None = None) -> PlanningP
         pts[key] = w
     if scn.start_yaw_deg is not None and not math.isfinite(scn.start_yaw_deg):
         raise ConfigError(f"{scn.source}: start_yaw_deg: {scn.start_yaw_deg} must be finite")
-    return PlanningProblem(scn, grid, cs, pts["start"], pts["goal"], radius)
+    return PlanningProblem(scn, grid, cs, pts["start"], pts["goal"], radius, timing)

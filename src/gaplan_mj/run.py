@@ -100,7 +100,8 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
     summary = {
         "schema": SCHEMA, "scenario": scn.name, "status": "interrupted", "seed": seed,
         "map": {"width": grid.width, "height": grid.height, "resolution": grid.resolution_m,
-                "origin": [grid.origin_xy_m[0], grid.origin_xy_m[1]], "source": grid.source, **grid.counts()},
+                "origin": [grid.origin_xy_m[0], grid.origin_xy_m[1]], "source": grid.source, **grid.counts(),
+                "cspace_cache": problem.cspace.cache_status},
         "start": {"cell": np.round(problem.start_cell, 3).tolist(), "world": np.round(problem.start_xy_m, 4).tolist()},
         "goal": {"cell": np.round(problem.goal_cell, 3).tolist(), "world": np.round(problem.goal_xy_m, 4).tolist()},
         "robot": {"radius_m": problem.radius_m, "margin_m": scn.robot.margin},
@@ -137,7 +138,9 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         if rec is not None:
             pr = _population_sorted(problem, pr, scn.planner)
             rec.log_plan(pr, _sampler(problem, pr.n_waypoints, pr.degree))
-        if pr.feasible:
+        if pr.feasible and opts.no_sim and rec is None and opts.export_mjcf is None:
+            status = "planned"  # nothing below needs the MuJoCo scene: do not compile it
+        elif pr.feasible:
             from .scene import WALL_HEIGHT_M
             from .sim import limits_from, simulate, start_yaw, world_scene
             from .trajectory import profile
@@ -181,6 +184,14 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
     finally:
         summary["status"] = status
         summary["wall_time_s"] = round(time.perf_counter() - t_start, 4)
+        pre = problem.timing_s
+        summary["timing"] = {
+            "load_s": round(pre.get("load_s", 0.0), 4), "cspace_s": round(pre.get("cspace_s", 0.0), 4),
+            "plan_s": round(pr.time_s, 4) if pr is not None else None,
+            "sim_s": round(sim.wall_time_s, 4) if sim is not None else None,
+            # from loading the map to this summary; the interpreter's start and imports come before
+            "total_s": round(pre.get("load_s", 0.0) + pre.get("cspace_s", 0.0) + time.perf_counter() - t_start, 4),
+        }
         if rec is not None:
             import json
 
@@ -224,7 +235,7 @@ def plan_and_drive(scn: Scenario, problem: PlanningProblem | None = None):
     return problem, pr, sim
 
 
-WALL_CLOCK = {"wall_time_s", "time_s", "build_time_s", "realtime_factor"}
+WALL_CLOCK = {"wall_time_s", "time_s", "build_time_s", "realtime_factor", "timing", "cspace_cache"}
 
 
 def _reproducible(summary: dict) -> dict:
