@@ -86,6 +86,11 @@ def test_cli_caches_by_default_and_no_cache_writes_nothing(tmp_path, monkeypatch
         assert s["map"]["cspace_cache"] == status
         assert set(s["timing"]) == {"load_s", "cspace_s", "plan_s", "sim_s", "total_s"}
         assert s["timing"]["sim_s"] is None and s["timing"]["total_s"] >= s["timing"]["plan_s"]
+    import mujoco
+    import rerun
+
+    # versions come from the package metadata (no import on the plan-only path), and agree
+    assert (s["versions"]["mujoco"], s["versions"]["rerun"]) == (mujoco.__version__, rerun.__version__)
     off = json.loads((tmp_path / "off.json").read_text())
     hit = json.loads((tmp_path / "hit.json").read_text())
     assert off["map"]["cspace_cache"] == "off"

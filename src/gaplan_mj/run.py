@@ -269,15 +269,16 @@ def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: P
 
 
 def _versions() -> dict:
-    import mujoco
+    """Versions of what made the run, read from the installed packages' metadata: importing
+    rerun and mujoco only to ask costs a plan-only run over a second."""
+    from importlib.metadata import PackageNotFoundError, version
 
     from . import __version__
 
-    out = {"gaplan_mj": __version__, "python": platform.python_version(), "numpy": np.__version__, "mujoco": mujoco.__version__}
-    try:
-        import rerun
-
-        out["rerun"] = rerun.__version__
-    except ImportError:
-        pass
+    out = {"gaplan_mj": __version__, "python": platform.python_version(), "numpy": np.__version__}
+    for key, dist in (("mujoco", "mujoco"), ("rerun", "rerun-sdk")):
+        try:
+            out[key] = version(dist)
+        except PackageNotFoundError:
+            pass
     return out
