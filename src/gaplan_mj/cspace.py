@@ -268,7 +268,11 @@ class CSpace:
         c = self._centres[idx]  # (N, k, 2)
         e = np.maximum(np.abs(p[:, None, :] - c) - 0.5 * h, 0.0)
         d = np.sqrt((e * e).sum(axis=2)).min(axis=1)
-        cell = np.floor((p - self._origin_pad) / h).astype(np.intp)
+        return self._zero_in_blocked(p, d)
+
+    def _zero_in_blocked(self, p: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """``d`` with 0 where a point ``(N, 2)`` lies in a blocked cell or outside the map."""
+        cell = np.floor((p - self._origin_pad) / self.resolution_m).astype(np.intp)
         bh, bw = self._blocked_pad.shape
         inside = (cell[:, 0] >= 0) & (cell[:, 0] < bw) & (cell[:, 1] >= 0) & (cell[:, 1] < bh)
         in_block = np.ones(len(p), bool)
@@ -280,10 +284,11 @@ class CSpace:
         """Exact distance [m] from each point ``(N, 2)`` to the nearest blocked square
         (or the outside), 0 inside them: ``(N,)`` float64.
 
-        The four nearest boundary squares by centre give an upper bound ``u``; the true
-        nearest square has its centre within ``u + h / sqrt(2)``, so the squares whose
-        centres lie that close are all looked at (a 16-nearest query, and a ball query
-        for the rare points whose 16 do not reach that far)."""
+        The 16 nearest boundary squares by centre give an upper bound ``u`` (distances
+        to real squares); the true nearest square has its centre within
+        ``u + h / sqrt(2)``, so every square whose centre lies that close is looked at:
+        the 16 already, and a ball query for the rare points whose 16 do not reach
+        that far."""
         p = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
         if len(p) == 0:
             return np.zeros(0)
@@ -299,13 +304,7 @@ class CSpace:
             near = self._centres[self._tree.query_ball_point(p[i], reach[i] + 1e-9)]
             e1 = np.maximum(np.abs(p[i] - near) - 0.5 * h, 0.0)
             d[i] = min(d[i], float(np.sqrt((e1 * e1).sum(axis=1)).min()))
-        cell = np.floor((p - self._origin_pad) / h).astype(np.intp)
-        bh, bw = self._blocked_pad.shape
-        inside = (cell[:, 0] >= 0) & (cell[:, 0] < bw) & (cell[:, 1] >= 0) & (cell[:, 1] < bh)
-        in_block = np.ones(len(p), bool)
-        in_block[inside] = self._blocked_pad[cell[inside, 1], cell[inside, 0]]
-        d[in_block] = 0.0
-        return d
+        return self._zero_in_blocked(p, d)
 
     @property
     def blocked_padded(self) -> np.ndarray:
