@@ -1,7 +1,9 @@
 """Scaling: plan time and peak memory against map size and errand length; simulation
-steps per second against the number of wall geoms.
+steps per second against the number of wall geoms; with ``--e2e``, the whole
+``gaplan-run --no-sim`` process on 1000², 2000² and 4000² offices, cold and with the
+C-space cache (wall time and the process's peak resident memory).
 
-    python scripts/bench_scaling.py [--quick] [--out runs/bench_scaling.json]
+    python scripts/bench_scaling.py [--quick] [--e2e] [--out runs/bench_scaling.json]
 
 The maps are synthetic offices (0.05 m cells, 4 m rooms with 0.8 m doors, sparse
 clutter), so any size can be made.
@@ -110,12 +112,67 @@ def bench_scaling(quick: bool) -> dict:
     return {"plan_vs_map_size": by_size, "plan_vs_path_length_m": by_len, "steps_per_s_vs_wall_geoms": by_geoms}
 
 
+def _timed(cmd: list[str], env: dict) -> tuple[float, float, int]:
+    """Wall time [s], peak resident memory [MiB] and exit code of one child process."""
+    import os
+    import subprocess
+
+    t = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return wall, usage.ru_maxrss / 1024.0, proc.returncode
+
+
+def bench_e2e(sizes=(1000, 2000, 4000), reps: int = 3) -> dict:
+    """``gaplan-run --no-sim --no-rrd --no-pictures`` on a synthetic office of each size
+    (an errand of 0.6 x its side), run as a user runs it: cold (``--no-cache``), then
+    with a cache first filled by one run. Medians of ``reps``."""
+    import os
+    import statistics
+    import sys
+    import tempfile
+
+    import yaml
+
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="gaplan-e2e-") as tmpd:
+        tmp = Path(tmpd)
+        env = dict(os.environ, GAPLAN_CACHE_DIR=str(tmp / "cache"))
+        for n in sizes:
+            g = office(n)
+            a, b = errand(g, 0.6 * n * 0.05)
+            occ = g.occupancy.copy()
+            for p in (a, b):  # keep clutter off the errand's ends, as plan_on does
+                c = g.world_to_cell(p)
+                occ[c[1] - 12 : c[1] + 13, c[0] - 12 : c[0] + 13] = 0
+            np.save(tmp / f"office{n}.npy", occ[::-1])  # .npy maps are stored row 0 at the top, like images
+            scen = tmp / f"office{n}.yaml"
+            scen.write_text(yaml.safe_dump({"name": f"office{n}", "map": {"file": f"office{n}.npy", "resolution": 0.05},
+                                            "units": "metres", "start": [float(v) for v in a], "goal": [float(v) for v in b]}))
+            base = [sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(scen), "--no-sim", "--no-rrd", "--no-pictures", "--quiet",
+                    "--summary", str(tmp / f"office{n}.json")]
+            row = {}
+            for label, extra in (("cold", ["--no-cache"]), ("fill", []), ("cached", [])):
+                runs = [_timed(base + extra, env) for _ in range(1 if label == "fill" else reps)]
+                summ = json.loads((tmp / f"office{n}.json").read_text())
+                row[label] = {"wall_s": statistics.median(r[0] for r in runs), "peak_MiB": statistics.median(r[1] for r in runs),
+                              "exit": runs[-1][2], "timing": summ.get("timing"), "cspace_cache": summ["map"].get("cspace_cache"),
+                              "status": summ["status"]}
+            out[n] = row
+            print(f"{n}^2: cold {row['cold']['wall_s']:.2f} s / {row['cold']['peak_MiB']:.0f} MiB, "
+                  f"cached {row['cached']['wall_s']:.2f} s / {row['cached']['peak_MiB']:.0f} MiB ({row['cached']['status']})", flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="500 and 1000 cells only")
+    ap.add_argument("--e2e", action="store_true", help="only the end-to-end CLI latency, cold and cached")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench_scaling.json")
     args = ap.parse_args()
-    res = bench_scaling(args.quick)
+    res = {"end_to_end": bench_e2e((1000,) if args.quick else (1000, 2000, 4000))} if args.e2e else bench_scaling(args.quick)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=1, default=float))
     print(f"wrote {args.out}")
