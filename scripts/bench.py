@@ -44,7 +44,6 @@ import multiprocessing as mp
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -56,12 +55,12 @@ import numpy as np
 import yaml
 
 from gaplan_mj import bspline, routing, tangent
-from gaplan_mj.benchmark import ompl_cpp, path_metrics, random_pairs, scen_problems, write_ompl_log
+from gaplan_mj.benchmark import ompl_cpp, path_metrics, random_pairs, scen_problems, timed_process, write_ompl_log
 from gaplan_mj.benchmark.problems import Problem
 from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
 from gaplan_mj.planner import plan
-from gaplan_mj.problem import PlanningProblem, build_problem
+from gaplan_mj.problem import PlanningProblem, build_problem, to_world
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"
@@ -266,9 +265,10 @@ def problem_sets(names, n_random: int, n_scen: int, n_fixed: int | None) -> tupl
         M = MAP_STATE[name]
         if name == "lab":
             fixed = []
-            for k in ("s1", "s2", "s3"):
-                pb = build_problem(load_scenario(SC / f"{k}.yaml"))
-                fixed.append(Problem(f"lab#{k}", "lab", "fixed", tuple(map(float, pb.start_xy_m)), tuple(map(float, pb.goal_xy_m))))
+            for k in ("s1", "s2", "s3"):  # s1-s3 share the lab's grid: their cells to world, no C-space rebuilt
+                scn = load_scenario(SC / f"{k}.yaml")
+                a, b = (tuple(map(float, to_world(scn, M.pb.grid, getattr(scn, key), key))) for key in ("start", "goal"))
+                fixed.append(Problem(f"lab#{k}", "lab", "fixed", a, b))
         else:
             fixed = [Problem(f"{name}#f{k}", name, "fixed", tuple(p["start"]), tuple(p["goal"])) for k, p in enumerate(pairs[name]["pairs"])]
         out += fixed[:n_fixed]
@@ -295,17 +295,13 @@ def end_to_end(names, tmp: Path, reps: int) -> dict:
             spec["file"] = str((SC / spec["file"]).resolve())
             scen = tmp / f"e2e_{name}.yaml"
             scen.write_text(yaml.safe_dump({"name": f"e2e_{name}", "map": spec, "units": "metres", "start": p["start"], "goal": p["goal"]}))
-        walls = []
-        summ = {}
-        for _ in range(reps):
-            js = tmp / f"e2e_{name}.json"
-            t = time.perf_counter()
-            subprocess.run([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(scen), "--no-sim", "--no-rrd", "--no-pictures",
-                            "--quiet", "--summary", str(js)], check=False, capture_output=True)
-            walls.append(time.perf_counter() - t)
-            summ = json.loads(js.read_text()) if js.exists() else {}
-        out[name] = {"wall_s": statistics.median(walls), "runs": walls, "status": summ.get("status"),
-                     "plan_s": (summ.get("plan") or {}).get("time_s"), "timing": summ.get("timing")}
+        js = tmp / f"e2e_{name}.json"
+        runs = [timed_process([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(scen), "--no-sim", "--no-rrd", "--no-pictures",
+                               "--quiet", "--summary", str(js)]) for _ in range(reps)]
+        summ = json.loads(js.read_text()) if js.exists() else {}
+        walls = [r[0] for r in runs]
+        out[name] = {"wall_s": statistics.median(walls), "runs": walls, "peak_MiB": statistics.median(r[1] for r in runs),
+                     "status": summ.get("status"), "plan_s": (summ.get("plan") or {}).get("time_s"), "timing": summ.get("timing")}
         print(f"end to end {name}: {out[name]['wall_s']:.2f} s", flush=True)
     return out
 

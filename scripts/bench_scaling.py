@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaplan_mj.benchmark import timed_process
 from gaplan_mj.config import parse_scenario
 from gaplan_mj.maps import OccupancyGrid
 from gaplan_mj.planner import plan
@@ -112,19 +113,6 @@ def bench_scaling(quick: bool) -> dict:
     return {"plan_vs_map_size": by_size, "plan_vs_path_length_m": by_len, "steps_per_s_vs_wall_geoms": by_geoms}
 
 
-def _timed(cmd: list[str], env: dict) -> tuple[float, float, int]:
-    """Wall time [s], peak resident memory [MiB] and exit code of one child process."""
-    import os
-    import subprocess
-
-    t = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    return wall, usage.ru_maxrss / 1024.0, proc.returncode
-
-
 def bench_e2e(sizes=(1000, 2000, 4000), reps: int = 3) -> dict:
     """``gaplan-run --no-sim --no-rrd --no-pictures`` on a synthetic office of each size
     (an errand of 0.6 x its side), run as a user runs it: cold (``--no-cache``), then
@@ -155,7 +143,7 @@ def bench_e2e(sizes=(1000, 2000, 4000), reps: int = 3) -> dict:
                     "--summary", str(tmp / f"office{n}.json")]
             row = {}
             for label, extra in (("cold", ["--no-cache"]), ("fill", []), ("cached", [])):
-                runs = [_timed(base + extra, env) for _ in range(1 if label == "fill" else reps)]
+                runs = [timed_process(base + extra, env) for _ in range(1 if label == "fill" else reps)]
                 summ = json.loads((tmp / f"office{n}.json").read_text())
                 row[label] = {"wall_s": statistics.median(r[0] for r in runs), "peak_MiB": statistics.median(r[1] for r in runs),
                               "exit": runs[-1][2], "timing": summ.get("timing"), "cspace_cache": summ["map"].get("cspace_cache"),

@@ -189,12 +189,6 @@ int main(int argc, char **argv) {
               const auto t1 = clock::now();
               og::PathSimplifier(si).simplifyMax(simp);
               const double simplify_s = std::chrono::duration<double>(clock::now() - t1).count();
-              auto invalid = [&](const og::PathGeometric &p) {
-                int n = 0;
-                for (std::size_t i = 0; i < p.getStateCount(); ++i) n += !si->isValid(p.getState(i));
-                return n;
-              };
-              out << ",\"invalid_states\":[" << invalid(raw) << "," << invalid(simp) << "]";
               out << ",\"simplify_s\":" << simplify_s << ",\"raw\":";
               write_path(out, raw);
               out << ",\"simplified\":";
