@@ -32,7 +32,7 @@ above ``U`` the pruning could have cut the optimum, so the search is redone with
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -272,145 +272,181 @@ def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = No
     return res
 
 
-def _search(cs: CSpace, clr: _Clearance, s: np.ndarray, g: np.ndarray, rho: float, U: float) -> ShortestPath:
-    if float(np.linalg.norm(g - s)) <= U and segments_free(clr, s[None], g[None], rho)[0]:
-        return ShortestPath(float(np.linalg.norm(g - s)), np.vstack([s, g]), rho, 0, 1, math.isfinite(U))
-    C = convex_corners(cs)
-    if math.isfinite(U):
-        C = C[np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho <= U]
-    masks, n_ang = _arc_masks(clr, C, rho)
-    keep = masks.any(axis=1)
-    C, masks = C[keep], masks[keep]
-    K = len(C)
-    # tangent points: (circle, x, y, orientation), orientation +1 ccw / -1 cw
-    pts_c, pts_xy, pts_o = [], [], []
-    edges_a, edges_b, edges_w = [], [], []
-    n_nodes = [2]  # 0 = start, 1 = goal
+@dataclass
+class _Graph:
+    """The tangent graph being built. Node 0 is the start, 1 the goal, and node
+    ``2 + k`` the ``k``-th tangent point: on circle ``circle[k]`` at ``xy[k]``, travelled
+    with orientation ``orient[k]`` (+1 ccw, -1 cw). Directed edges carry lengths [m].
 
-    def add_points(circ, xy, o):
-        base = n_nodes[0]
-        m = len(circ)
-        pts_c.append(circ)
-        pts_xy.append(xy)
-        pts_o.append(o)
-        n_nodes[0] += m
-        return base + np.arange(m)
+    Attributes:
+        C: ``(K, 2)`` circle centres [m]; masks: ``(K, n_ang)`` free arc samples.
+    """
 
-    def on_free_arc(circ, q):
-        ang = np.mod(np.arctan2(q[:, 1] - C[circ, 1], q[:, 0] - C[circ, 0]), 2 * math.pi)
-        k = np.rint(ang / (2 * math.pi / n_ang)).astype(np.int64) % n_ang
-        return masks[circ, k] & (clr.exact(q) >= rho - EPS_M)
+    C: np.ndarray
+    masks: np.ndarray
+    n_ang: int
+    rho: float
+    clr: _Clearance
+    _circ: list = field(default_factory=list)
+    _xy: list = field(default_factory=list)
+    _orient: list = field(default_factory=list)
+    _edges: list = field(default_factory=list)
+    n_nodes: int = 2
 
-    # start and goal tangents
+    def add_points(self, circ: np.ndarray, xy: np.ndarray, orient: np.ndarray) -> np.ndarray:
+        """New tangent-point nodes; returns their ids."""
+        ids = self.n_nodes + np.arange(len(circ))
+        self._circ.append(circ)
+        self._xy.append(xy)
+        self._orient.append(orient)
+        self.n_nodes += len(circ)
+        return ids
+
+    def add_edges(self, src: np.ndarray, dst: np.ndarray, length_m: np.ndarray) -> None:
+        self._edges.append((np.asarray(src, np.int64), np.asarray(dst, np.int64), np.asarray(length_m, float)))
+
+    def points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All tangent points so far: circle ``(P,)``, position ``(P, 2)``, orientation ``(P,)``."""
+        if not self._circ:
+            return np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0)
+        return np.concatenate(self._circ), np.concatenate(self._xy), np.concatenate(self._orient)
+
+    def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if not self._edges:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+        return tuple(np.concatenate(parts) for parts in zip(*self._edges))
+
+    def on_free_arc(self, circ: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Whether each tangent point ``q (N, 2)`` lies on the free part of its circle."""
+        ang = np.mod(np.arctan2(q[:, 1] - self.C[circ, 1], q[:, 0] - self.C[circ, 0]), 2 * math.pi)
+        k = np.rint(ang / (2 * math.pi / self.n_ang)).astype(np.int64) % self.n_ang
+        return self.masks[circ, k] & (self.clr.exact(q) >= self.rho - EPS_M)
+
+
+def _end_tangents(G: _Graph, s: np.ndarray, g: np.ndarray, U: float) -> None:
+    """Free tangents from the start to every circle, and from every circle to the goal."""
+    K = len(G.C)
     for which, p in ((0, s), (1, g)):
-        q, o, ex = _point_tangents(p, C, rho)
+        q, o, ex = _point_tangents(p, G.C, G.rho)
         circ = np.repeat(np.arange(K), 2)
         q, o, ex = q.reshape(-1, 2), o.reshape(-1), np.repeat(ex, 2)
         other = g if which == 0 else s
         ex &= np.linalg.norm(q - p, axis=1) + np.linalg.norm(q - other, axis=1) <= U
         idx = np.flatnonzero(ex)
-        idx = idx[on_free_arc(circ[idx], q[idx])]
-        idx = idx[segments_free(clr, np.repeat(p[None], idx.size, 0), q[idx], rho)]
+        idx = idx[G.on_free_arc(circ[idx], q[idx])]
+        idx = idx[segments_free(G.clr, np.repeat(p[None], idx.size, 0), q[idx], G.rho)]
         L = np.linalg.norm(q[idx] - p, axis=1)
         if which == 0:  # start -> q, arriving with orientation o
-            ids = add_points(circ[idx], q[idx], o[idx])
-            edges_a.append(np.zeros(idx.size, np.int64)), edges_b.append(ids), edges_w.append(L)
+            G.add_edges(np.zeros(idx.size, np.int64), G.add_points(circ[idx], q[idx], o[idx]), L)
         else:  # q -> goal, leaving: travel q -> g is the reverse of g -> q
-            ids = add_points(circ[idx], q[idx], -o[idx])
-            edges_a.append(ids), edges_b.append(np.ones(idx.size, np.int64)), edges_w.append(L)
-    # common tangents between circles, pair by pair in chunks
-    if K >= 2:
-        iu, ju = np.triu_indices(K, k=1)
-        ds = np.linalg.norm(C - s, axis=1)
-        dg = np.linalg.norm(C - g, axis=1)
-        for k0 in range(0, iu.size, PAIR_CHUNK):
-            i, j = iu[k0 : k0 + PAIR_CHUNK], ju[k0 : k0 + PAIR_CHUNK]
-            dij = np.linalg.norm(C[j] - C[i], axis=1)
-            lb = np.minimum(ds[i] + dg[j], ds[j] + dg[i]) + dij - 4 * rho
-            m = lb <= U
-            i, j = i[m], j[m]
-            if not i.size:
-                continue
-            q1, q2, o1, o2, ex = _bitangents(C[i], C[j], rho)
-            ci, cj = np.repeat(i, 4), np.repeat(j, 4)
-            q1, q2, o1, o2, ex = q1.reshape(-1, 2), q2.reshape(-1, 2), o1.reshape(-1), o2.reshape(-1), ex.reshape(-1)
-            L = np.linalg.norm(q2 - q1, axis=1)
-            ls1, lg1 = np.linalg.norm(q1 - s, axis=1), np.linalg.norm(q1 - g, axis=1)
-            ls2, lg2 = np.linalg.norm(q2 - s, axis=1), np.linalg.norm(q2 - g, axis=1)
-            ex &= np.minimum(ls1 + lg2, ls2 + lg1) + L <= U
-            idx = np.flatnonzero(ex)
-            if not idx.size:
-                continue
-            idx = idx[on_free_arc(ci[idx], q1[idx]) & on_free_arc(cj[idx], q2[idx])]
-            idx = idx[segments_free(clr, q1[idx], q2[idx], rho)]
-            if not idx.size:
-                continue
-            # forward q1 -> q2: leave circle i with o1, arrive at j with o2; backward
-            # q2 -> q1 flips both orientations. Four tangent-point nodes per segment.
-            f1 = add_points(ci[idx], q1[idx], o1[idx])
-            f2 = add_points(cj[idx], q2[idx], o2[idx])
-            b2 = add_points(cj[idx], q2[idx], -o2[idx])
-            b1 = add_points(ci[idx], q1[idx], -o1[idx])
-            edges_a += [f1, b2]
-            edges_b += [f2, b1]
-            edges_w += [L[idx], L[idx]]
-    n = n_nodes[0]
-    if n > 2:
-        pc = np.concatenate(pts_c)
-        pxy = np.concatenate(pts_xy)
-        po = np.concatenate(pts_o)
-        # arcs: on each circle and orientation, consecutive tangent points by angle
-        ang = np.mod(np.arctan2(pxy[:, 1] - C[pc, 1], pxy[:, 0] - C[pc, 0]), 2 * math.pi)
-        # blocked samples per circle, prefix-summed over two turns so an arc never wraps
-        twice = np.concatenate([~masks, ~masks], axis=1)
-        prefix = np.concatenate([np.zeros((K, 1), np.int64), np.cumsum(twice, axis=1)], axis=1)
-        step = 2 * math.pi / n_ang
-        for o in (1.0, -1.0):
-            sel = np.flatnonzero(po == o)
-            if sel.size < 2:  # no circle with two tangent points of this orientation
-                continue
-            order = sel[np.lexsort((ang[sel], pc[sel]))]
-            circ = pc[order]
-            first = np.r_[True, circ[1:] != circ[:-1]]
-            last = np.r_[circ[1:] != circ[:-1], True]
-            nxt = np.arange(order.size) + 1
-            nxt[last] = np.flatnonzero(first)  # wrap round the circle
-            a_i, b_i = order, order[nxt]
-            two = a_i != b_i
-            a_i, b_i = a_i[two], b_i[two]
-            span = np.mod(ang[b_i] - ang[a_i], 2 * math.pi)
-            # the samples strictly inside the arc a -> b (increasing angle) must be free
-            ka = np.ceil(ang[a_i] / step - 1e-9).astype(np.int64)
-            kb = np.minimum(np.floor((ang[a_i] + span) / step + 1e-9).astype(np.int64), 2 * n_ang - 1)
-            cc = pc[a_i]
-            nb = np.where(kb >= ka, prefix[cc, kb + 1] - prefix[cc, np.minimum(ka, kb + 1)], 0)
-            free = nb == 0
-            # ccw travels a -> b by increasing angle; cw the same arc b -> a
-            src, dst = (a_i, b_i) if o > 0 else (b_i, a_i)
-            edges_a.append(src[free] + 2)
-            edges_b.append(dst[free] + 2)
-            edges_w.append(rho * span[free])
-    else:
-        pc = np.zeros(0, np.int64)
-        pxy = np.zeros((0, 2))
-        po = np.zeros(0)
-    A = np.concatenate(edges_a) if edges_a else np.zeros(0, np.int64)
-    B = np.concatenate(edges_b) if edges_b else np.zeros(0, np.int64)
-    W = np.concatenate(edges_w) if edges_w else np.zeros(0)
+            G.add_edges(G.add_points(circ[idx], q[idx], -o[idx]), np.ones(idx.size, np.int64), L)
+
+
+def _circle_tangents(G: _Graph, s: np.ndarray, g: np.ndarray, U: float) -> None:
+    """Free common tangents between circles, pair by pair in chunks."""
+    C, rho = G.C, G.rho
+    K = len(C)
+    if K < 2:
+        return
+    iu, ju = np.triu_indices(K, k=1)
+    ds = np.linalg.norm(C - s, axis=1)
+    dg = np.linalg.norm(C - g, axis=1)
+    for k0 in range(0, iu.size, PAIR_CHUNK):
+        i, j = iu[k0 : k0 + PAIR_CHUNK], ju[k0 : k0 + PAIR_CHUNK]
+        dij = np.linalg.norm(C[j] - C[i], axis=1)
+        m = np.minimum(ds[i] + dg[j], ds[j] + dg[i]) + dij - 4 * rho <= U
+        i, j = i[m], j[m]
+        if not i.size:
+            continue
+        q1, q2, o1, o2, ex = _bitangents(C[i], C[j], rho)
+        ci, cj = np.repeat(i, 4), np.repeat(j, 4)
+        q1, q2, o1, o2, ex = q1.reshape(-1, 2), q2.reshape(-1, 2), o1.reshape(-1), o2.reshape(-1), ex.reshape(-1)
+        L = np.linalg.norm(q2 - q1, axis=1)
+        ls1, lg1 = np.linalg.norm(q1 - s, axis=1), np.linalg.norm(q1 - g, axis=1)
+        ls2, lg2 = np.linalg.norm(q2 - s, axis=1), np.linalg.norm(q2 - g, axis=1)
+        ex &= np.minimum(ls1 + lg2, ls2 + lg1) + L <= U
+        idx = np.flatnonzero(ex)
+        if not idx.size:
+            continue
+        idx = idx[G.on_free_arc(ci[idx], q1[idx]) & G.on_free_arc(cj[idx], q2[idx])]
+        idx = idx[segments_free(G.clr, q1[idx], q2[idx], rho)]
+        if not idx.size:
+            continue
+        # forward q1 -> q2: leave circle i with o1, arrive at j with o2; backward
+        # q2 -> q1 flips both orientations. Four tangent-point nodes per segment.
+        f1 = G.add_points(ci[idx], q1[idx], o1[idx])
+        f2 = G.add_points(cj[idx], q2[idx], o2[idx])
+        b2 = G.add_points(cj[idx], q2[idx], -o2[idx])
+        b1 = G.add_points(ci[idx], q1[idx], -o1[idx])
+        G.add_edges(f1, f2, L[idx])
+        G.add_edges(b2, b1, L[idx])
+
+
+def _arc_edges(G: _Graph) -> None:
+    """On each circle and orientation, free arcs between consecutive tangent points."""
+    pc, pxy, po = G.points()
+    if not pc.size:
+        return
+    C, K, n_ang = G.C, len(G.C), G.n_ang
+    ang = np.mod(np.arctan2(pxy[:, 1] - C[pc, 1], pxy[:, 0] - C[pc, 0]), 2 * math.pi)
+    # blocked samples per circle, prefix-summed over two turns so an arc never wraps
+    twice = np.concatenate([~G.masks, ~G.masks], axis=1)
+    prefix = np.concatenate([np.zeros((K, 1), np.int64), np.cumsum(twice, axis=1)], axis=1)
+    step = 2 * math.pi / n_ang
+    for o in (1.0, -1.0):
+        sel = np.flatnonzero(po == o)
+        if sel.size < 2:  # no circle with two tangent points of this orientation
+            continue
+        order = sel[np.lexsort((ang[sel], pc[sel]))]
+        circ = pc[order]
+        first = np.r_[True, circ[1:] != circ[:-1]]
+        last = np.r_[circ[1:] != circ[:-1], True]
+        nxt = np.arange(order.size) + 1
+        nxt[last] = np.flatnonzero(first)  # wrap round the circle
+        a_i, b_i = order, order[nxt]
+        two = a_i != b_i
+        a_i, b_i = a_i[two], b_i[two]
+        span = np.mod(ang[b_i] - ang[a_i], 2 * math.pi)
+        # the samples strictly inside the arc a -> b (increasing angle) must be free
+        ka = np.ceil(ang[a_i] / step - 1e-9).astype(np.int64)
+        kb = np.minimum(np.floor((ang[a_i] + span) / step + 1e-9).astype(np.int64), 2 * n_ang - 1)
+        cc = pc[a_i]
+        nb = np.where(kb >= ka, prefix[cc, kb + 1] - prefix[cc, np.minimum(ka, kb + 1)], 0)
+        free = nb == 0
+        # ccw travels a -> b by increasing angle; cw the same arc b -> a
+        src, dst = (a_i, b_i) if o > 0 else (b_i, a_i)
+        G.add_edges(src[free] + 2, dst[free] + 2, G.rho * span[free])
+
+
+def _search(cs: CSpace, clr: _Clearance, s: np.ndarray, g: np.ndarray, rho: float, U: float) -> ShortestPath:
+    pruned = math.isfinite(U)
+    if float(np.linalg.norm(g - s)) <= U and segments_free(clr, s[None], g[None], rho)[0]:
+        return ShortestPath(float(np.linalg.norm(g - s)), np.vstack([s, g]), rho, 0, 1, pruned)
+    C = convex_corners(cs)
+    if pruned:
+        C = C[np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho <= U]
+    masks, n_ang = _arc_masks(clr, C, rho)
+    keep = masks.any(axis=1)
+    G = _Graph(C[keep], masks[keep], n_ang, rho, clr)
+    K = len(G.C)
+    _end_tangents(G, s, g, U)
+    _circle_tangents(G, s, g, U)
+    _arc_edges(G)
+    A, B, W = G.edges()
     if not A.size:
-        return ShortestPath(math.inf, np.zeros((0, 2)), rho, K, 0, math.isfinite(U))
+        return ShortestPath(math.inf, np.zeros((0, 2)), rho, K, 0, pruned)
     # zero-length arcs (two tangents meeting at one point) must stay edges
-    G = coo_matrix((np.maximum(W, 1e-12), (A, B)), shape=(n, n)).tocsr()
-    dist, pred = dijkstra(G, directed=True, indices=0, return_predecessors=True)
+    n = G.n_nodes
+    M = coo_matrix((np.maximum(W, 1e-12), (A, B)), shape=(n, n)).tocsr()
+    dist, pred = dijkstra(M, directed=True, indices=0, return_predecessors=True)
     L = float(dist[1])
     if not math.isfinite(L):
-        return ShortestPath(math.inf, np.zeros((0, 2)), rho, K, int(A.size), math.isfinite(U))
+        return ShortestPath(math.inf, np.zeros((0, 2)), rho, K, int(A.size), pruned)
     chain = [1]
     while chain[-1] != 0:
         chain.append(int(pred[chain[-1]]))
-    chain = chain[::-1]
-    xy = _polyline(chain, pc, pxy, po, C, rho, s, g)
-    return ShortestPath(L, xy, rho, K, int(A.size), math.isfinite(U))
+    pc, pxy, po = G.points()
+    return ShortestPath(L, _polyline(chain[::-1], pc, pxy, po, G.C, rho, s, g), rho, K, int(A.size), pruned)
 
 
 def _polyline(chain, pc, pxy, po, C, rho, s, g) -> np.ndarray:
