@@ -24,7 +24,7 @@ from .control import (
 from .cspace import CSpace
 from .localisation import LOST_TICKS, SCALE_RANGE
 from .scene import Scene, build_scene
-from .trajectory import Limits, PathProfile, profile
+from .trajectory import Limits, PathProfile, limits_from, profile
 
 SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
 
@@ -92,10 +92,6 @@ def sonar_poses(model: mujoco.MjModel) -> np.ndarray:
         z = mat.reshape(3, 3)[:, 2]
         out.append((float(site.pos[0]), float(site.pos[1]), math.atan2(z[1], z[0])))
     return np.asarray(out)
-
-
-def limits_from(cfg) -> Limits:
-    return Limits(v_max=cfg.max_speed, w_max=cfg.max_rot_speed, accel=cfg.accel, decel=cfg.decel, lat_accel=cfg.max_lat_accel)
 
 
 def start_yaw(scn: Scenario, prof: PathProfile) -> float:
