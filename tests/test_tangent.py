@@ -135,3 +135,22 @@ def test_one_circle_with_tangents_of_one_orientation_only():
     assert np.linalg.norm(pb.goal_xy_m - pb.start_xy_m) < r.length_m < 1.05 * np.linalg.norm(pb.goal_xy_m - pb.start_xy_m)
     assert _polyline_length(r.xy_m) == pytest.approx(r.length_m, abs=2e-4)
     assert pb.cspace.clearance_exact(r.xy_m).min() >= r.radius_m - 1e-6
+
+
+def test_a_corridor_round_the_right_side_gives_the_exact_path_and_the_wrong_side_its_own():
+    # the 1 m square again: a route over its top keeps the exact (symmetric) length; a
+    # route under it gets the mirror image, equally long; a corridor too narrow to hold
+    # the corners it needs never gives anything shorter than the exact
+    cs = CSpace(_grid([(30, 50, 50, 70)]), 0.2)
+    s, g = np.array([1.0, 2.0]), np.array([5.0, 2.0])
+    exact = tangent.shortest_path(cs, s, g).length_m
+    over = np.array([s, [2.5, 2.8], [3.5, 2.8], g])
+    under = np.array([s, [2.5, 1.2], [3.5, 1.2], g])
+    a = tangent.shortest_path(cs, s, g, corridor=(over, 0.15))
+    b = tangent.shortest_path(cs, s, g, corridor=(under, 0.15))
+    assert a.length_m == pytest.approx(exact, rel=1e-9) and a.xy_m[:, 1].max() > 2.6
+    assert b.length_m == pytest.approx(exact, rel=1e-9) and b.xy_m[:, 1].min() < 1.4
+    far = np.array([s, [3.0, 3.9], g])  # 1.4 m above the square: no corner in reach
+    c = tangent.shortest_path(cs, s, g, corridor=(far, 0.05))
+    assert not math.isfinite(c.length_m) or c.length_m >= exact
+    assert tangent.distance_to_polyline(np.array([[3.0, 3.0], [0.0, 0.0]]), np.array([[1.0, 2.0], [5.0, 2.0]])) == pytest.approx([1.0, math.hypot(1, 2)])

@@ -263,7 +263,7 @@ class CSpace:
 
     def _clearance_sparse(self, p: np.ndarray) -> np.ndarray:
         h = self.resolution_m
-        _, idx = self._tree.query(p, k=self._k, workers=-1)
+        _, idx = self._tree.query(p, k=self._k, workers=_workers(len(p)))
         idx = idx.reshape(len(p), -1)
         c = self._centres[idx]  # (N, k, 2)
         e = np.maximum(np.abs(p[:, None, :] - c) - 0.5 * h, 0.0)
@@ -294,7 +294,7 @@ class CSpace:
             return np.zeros(0)
         h = self.resolution_m
         k = int(min(16, len(self._centres)))
-        dc, idx = self._tree.query(p, k=k, workers=-1)
+        dc, idx = self._tree.query(p, k=k, workers=_workers(len(p)))
         dc, idx = dc.reshape(len(p), -1), idx.reshape(len(p), -1)
         e = np.maximum(np.abs(p[:, None, :] - self._centres[idx]) - 0.5 * h, 0.0)
         d = np.sqrt((e * e).sum(axis=2)).min(axis=1)
@@ -417,6 +417,11 @@ class CSpace:
         """Whether two free points lie in one component of the free C-space (at cell
         resolution: a passage narrower than one cell between free centres counts as closed)."""
         return bool(self.component_of(a_xy_m) & self.component_of(b_xy_m))
+
+
+def _workers(n_points: int) -> int:
+    """Threads for a tree query of ``n_points``: starting them costs more than a small query."""
+    return -1 if n_points > 20_000 else 1
 
 
 def robot_radius_m(margin_m: float) -> float:

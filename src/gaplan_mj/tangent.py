@@ -248,7 +248,8 @@ def _route_bound(cs: CSpace, a: np.ndarray, b: np.ndarray, rho: float) -> float:
     return math.inf
 
 
-def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = None, upper_bound_m: float | None = None) -> ShortestPath:
+def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = None, upper_bound_m: float | None = None,
+                  corridor: tuple[np.ndarray, float] | None = None) -> ShortestPath:
     """The shortest path of a disc of ``radius_m`` (default: the C-space's) from
     start to goal among the blocked cells of ``cs.grid``.
 
@@ -258,6 +259,10 @@ def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = No
         radius_m: Disc radius [m]; may be smaller than ``cs.radius_m`` (a reference
             for paths judged with a tolerance), not larger.
         upper_bound_m: A known path length [m] to prune with; found if not given.
+        corridor: ``(polyline (P, 2) [m], width_m)``: only the circles whose centres lie
+            within ``radius + width_m`` of the polyline are used. The answer is then the
+            shortest path near that route (free, but no longer a lower bound); with a
+            route found some other way, a fast way to make it taut.
     """
     rho = float(cs.radius_m if radius_m is None else radius_m)
     s = np.asarray(start_xy_m, float).reshape(2)
@@ -265,11 +270,29 @@ def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = No
     clr = _Clearance(cs)
     if clr.exact(np.vstack([s, g])).min() < rho - EPS_M:
         raise ValueError("start or goal is not free for the disc")
+    if corridor is not None:
+        route, width = np.asarray(corridor[0], float), float(corridor[1])
+        U = routing_length(route) * (1 + 1e-6) + 1e-6 if upper_bound_m is None else float(upper_bound_m)
+        return _search(cs, clr, s, g, rho, U, near=(route, rho + width))
     U = _route_bound(cs, s, g, rho) if upper_bound_m is None else float(upper_bound_m)
     res = _search(cs, clr, s, g, rho, U)
     if math.isfinite(U) and not res.length_m <= U * (1 + 1e-9):
         res = _search(cs, clr, s, g, rho, math.inf)
     return res
+
+
+def routing_length(xy_m: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(xy_m, axis=0), axis=1).sum())
+
+
+def distance_to_polyline(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """``(N,)`` distance [m] of points ``p (N, 2)`` to the polyline ``poly (P, 2)``."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    L2 = np.maximum((ab * ab).sum(axis=1), 1e-18)
+    t = np.clip(((p[:, None, :] - a[None]) * ab[None]).sum(axis=2) / L2[None], 0.0, 1.0)
+    q = a[None] + t[..., None] * ab[None]
+    return np.sqrt(((p[:, None, :] - q) ** 2).sum(axis=2)).min(axis=1)
 
 
 @dataclass
@@ -418,13 +441,15 @@ def _arc_edges(G: _Graph) -> None:
         G.add_edges(src[free] + 2, dst[free] + 2, G.rho * span[free])
 
 
-def _search(cs: CSpace, clr: _Clearance, s: np.ndarray, g: np.ndarray, rho: float, U: float) -> ShortestPath:
+def _search(cs: CSpace, clr: _Clearance, s: np.ndarray, g: np.ndarray, rho: float, U: float, near=None) -> ShortestPath:
     pruned = math.isfinite(U)
     if float(np.linalg.norm(g - s)) <= U and segments_free(clr, s[None], g[None], rho)[0]:
         return ShortestPath(float(np.linalg.norm(g - s)), np.vstack([s, g]), rho, 0, 1, pruned)
     C = convex_corners(cs)
     if pruned:
         C = C[np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho <= U]
+    if near is not None and len(C):
+        C = C[distance_to_polyline(C, near[0]) <= near[1]]
     masks, n_ang = _arc_masks(clr, C, rho)
     keep = masks.any(axis=1)
     G = _Graph(C[keep], masks[keep], n_ang, rho, clr)
