@@ -197,7 +197,9 @@ def test_same_seed_same_run_different_seed_different_plan(tmp_path):
     b, rb = once("b", 3)
     c, _ = once("c", 4)
     assert strip(a) == strip(b)
-    assert a["plan"]["waypoints_world"] != c["plan"]["waypoints_world"]
+    # another seed runs another GA (its population differs) even where the best it
+    # finds is the same taut route
+    assert a["plan"]["history"]["mean"] != c["plan"]["history"]["mean"]
     res = subprocess.run([sys.executable, "-m", "rerun", "rrd", "compare", str(ra), str(rb)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout[-500:] + res.stderr[-500:]
 

@@ -91,7 +91,8 @@ def test_same_seed_bit_identical():
     c = plan(pb, scn.planner, np.random.default_rng(6), keep_population=False)
     np.testing.assert_array_equal(a.waypoints_xy_m, b.waypoints_xy_m)
     assert a.fitness == b.fitness and a.evaluations == b.evaluations
-    assert not np.array_equal(a.waypoints_xy_m, c.waypoints_xy_m)
+    # another seed, another GA run (the best may still be the same taut route)
+    assert not np.array_equal(a.history["mean"], c.history["mean"])
 
 
 def test_no_path_is_proven_quickly():
@@ -150,3 +151,33 @@ def test_mark_seen_by_hand():
     assert int(grid.occupancy.sum()) == 0  # the map it was given is untouched
     again, n = mark_seen(marked, echoes)
     assert n == 0 and again is marked  # nothing new: the same grid, no C-space rebuild
+
+
+@pytest.mark.parametrize("name", ["s1", "s2", "s3"])
+def test_default_is_near_the_exact_shortest_and_rounds_every_corner(name):
+    # README "Results": s1-s3 within 0.5 % of the exact shortest disc path (at the
+    # judge's radius - 1 cm, a true lower bound) and no corner tighter than 0.15 m
+    from gaplan_mj import tangent
+    from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
+
+    scn = load_scenario(SCENARIOS / f"{name}.yaml")
+    pb = build_problem(scn)
+    r = plan(pb, scn.planner, np.random.default_rng(1), keep_population=False)
+    ref = tangent.shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M)
+    assert r.feasible and "taut route" in r.tried[0]
+    assert 0.999 <= r.length_m / ref.length_m <= 1.005
+    assert r.max_curvature_per_m <= 1 / 0.15 and r.tight_bends == []
+    assert pb.cspace.clear_of(r.path_xy_m, pb.radius_m).all()
+
+
+def test_time_objective_drives_faster_than_the_shortest_path():
+    scn = load_scenario(SCENARIOS / "s2.yaml")
+    pb = build_problem(scn)
+    L = plan(pb, scn.planner, np.random.default_rng(1), keep_population=False)
+    T = plan(pb, scn.planner.model_copy(update={"objective": "time"}), np.random.default_rng(1), keep_population=False)
+    assert T.feasible and T.objective == "time"
+    # its fitness is the ghost's own profile time of the path handed on, to 1 %
+    assert T.fitness == pytest.approx(T.min_time_s, rel=0.01)
+    # README: s2's minimum time 20.5 s for the shortest path, 17.5 s with objective: time
+    assert T.min_time_s <= 0.9 * L.min_time_s
+    assert T.length_m >= L.length_m

@@ -62,7 +62,7 @@ class PlannerConfig(_Strict):
     preset: Literal["default", "seed"] = "default"
     seed: int = 1
     population: Annotated[int, Field(ge=2)] = 40
-    waypoints: Annotated[int, Field(ge=1, le=200)] = 5
+    waypoints: Annotated[int, Field(ge=1, le=1000)] = 5
     crossover_rate: Rate = 0.8
     mutation_rate: Rate = 0.1
     tournament_size: Annotated[int, Field(ge=1)] = 2
@@ -86,8 +86,13 @@ class PlannerConfig(_Strict):
     init_budget: Annotated[int, Field(ge=1)] = 20000
     route_fraction: Rate = 0.5
     route_jitter_m: NonNeg = 0.05
+    # with init: routes, also seed the route made taut (tangent graph) and fitted
+    taut: bool = False
+    # what the GA minimises: path length (Eq. 2) or the minimum traversal time under
+    # the controller's speed and acceleration limits (report goal 5)
+    objective: Literal["length", "time"] = "length"
     grow_waypoints: bool = False
-    max_waypoints: Annotated[int, Field(ge=1, le=200)] = 120
+    max_waypoints: Annotated[int, Field(ge=1, le=1000)] = 400
     clearance_weight: NonNeg = 0.0
     clearance_target_m: NonNeg = 0.1
     curvature_weight: NonNeg = 0.0
@@ -111,7 +116,7 @@ SEED_PRESET: dict[str, Any] = {
     "tournament_size": 2, "mutation_width": 0.5, "max_generations": 300, "min_generations": 100,
     "selection": "tournament", "crossover": "single_point", "mutation": "uniform", "elitism": 0,
     "init": "random", "grow_waypoints": False, "stall_generations": 20, "tolerance": 1e-4,
-    "mutation_width_m": None, "mutation_decay": 1.0,
+    "mutation_width_m": None, "mutation_decay": 1.0, "taut": False,
 }
 #: The project's best measured settings (README, "Presets").
 DEFAULT_PRESET: dict[str, Any] = {
@@ -120,6 +125,7 @@ DEFAULT_PRESET: dict[str, Any] = {
     "selection": "tournament", "crossover": "sbx", "mutation": "gaussian", "elitism": 2,
     "init": "routes", "grow_waypoints": True, "stall_generations": 10, "tolerance": 1e-3,
     "mutation_width_m": 0.08, "mutation_decay": 0.05, "route_fraction": 1.0, "route_jitter_m": 0.05,
+    "taut": True,
 }
 PRESETS = {"seed": SEED_PRESET, "default": DEFAULT_PRESET}
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import bspline, routing
+from . import bspline, seeding, trajectory
 from .config import PlannerConfig
 from .cspace import EPS_M, THRESHOLD_TOLERANCE_M, CSpace
 from .ga import GAConfig, run_ga
@@ -57,10 +57,23 @@ class PlanResult:
     population_genes: list[tuple[int, np.ndarray]] = field(default_factory=list)
     routes_xy_m: list[np.ndarray] = field(default_factory=list)
     tried: list[str] = field(default_factory=list)
+    objective: str = "length"
+    #: minimum traversal time of the path under the controller's limits [s]
+    min_time_s: float = math.nan
+    #: the path's tightest curvature [1/m], and where it bends tighter than 0.15 m
+    max_curvature_per_m: float = math.nan
+    tight_bends: list[dict] = field(default_factory=list)
+
+
+#: With ``objective: time`` the collision penalty is alpha / this speed [m/s]: every
+#: collision-free path drives its length faster than 1 cm/s on average.
+TIME_FLOOR_MPS = 0.01
 
 
 class PathFitness:
-    """Eq. 2 for a whole population at once.
+    """Eq. 2 for a whole population at once; with ``objective: time``, the path length
+    is replaced by its minimum traversal time [s] under the controller's limits
+    (`trajectory.min_time_batch`, the ghost's forward-backward profile).
 
     Args:
         problem: The planning problem (C-space, start, goal).
@@ -81,6 +94,12 @@ class PathFitness:
         self.clearance_weight = cfg.clearance_weight
         self.clearance_target = cfg.clearance_target_m
         self.curvature_weight = cfg.curvature_weight
+        self.objective = cfg.objective
+        self.limits = trajectory.limits_from(problem.scenario.controller)
+        # time: every feasible path is faster than its length at TIME_FLOOR_MPS
+        self.alpha = self.alpha_m if self.objective == "length" else self.alpha_m / TIME_FLOOR_MPS
+        #: fitness [m] or [s] -> the reported unit: cells (the report's) or seconds
+        self.report_scale = 1.0 / self.h if self.objective == "length" else 1.0
         lo = np.asarray(problem.grid.origin_xy_m, float)
         hi = lo + np.asarray(problem.grid.size_m)
         self.xl = np.tile(lo, self.n)
@@ -115,7 +134,9 @@ class PathFitness:
             ctrl = (ctrl - origin) / unit
         else:
             unit = 1.0
-        limit = self.max_step_m / density / unit
+        # time: curvature needs the curve itself, not chords of it (`trajectory.profile`'s 1 cm)
+        step = self.max_step_m if self.objective == "length" else min(self.max_step_m, 0.01)
+        limit = step / density / unit
         speeds = bspline.span_speeds(ctrl, self.degree)
         n_spans = speeds.shape[1]
         # Group individuals whose own sample needs are alike (sqrt(2) rungs), so that
@@ -123,6 +144,7 @@ class PathFitness:
         own = np.ceil(speeds / n_spans / limit).sum(axis=1) + 1
         rung = np.ceil(2.0 * np.log2(np.maximum(own, 1.0))).astype(np.int64)
         length = np.empty(n_pop)
+        t_min = np.zeros(n_pop)
         coll_len = np.empty(n_pop)
         min_clr = np.full(n_pop, np.nan)
         penalty = np.zeros(n_pop)
@@ -155,6 +177,11 @@ class PathFitness:
                 hit = self.cs.collides(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
                 clr = np.where(hit, np.float32(0.0), np.float32(np.inf))
             length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
+            if self.objective == "time":
+                # curvature from differences of float32 samples would be noise: float64
+                B64 = bspline.span_basis(ctrl.shape[1], self.degree, per_span)
+                c64 = ctrl[idx] * unit
+                t_min[idx] = trajectory.min_time_batch(B64 @ c64[:, :, 0].T, B64 @ c64[:, :, 1].T, self.limits)
             # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
             # in collision over the sample interval, rounded up — >= 1 iff any sample collides,
             # and independent of how this evaluation happened to spread its samples.
@@ -171,8 +198,9 @@ class PathFitness:
                 turn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=0))))
                 penalty[idx] += self.curvature_weight * turn.sum(axis=0)
         hits = np.ceil(coll_len / self.max_step_m - 1e-9).astype(np.int64)
-        F = length + self.alpha_m * hits + penalty
-        return {"fitness": F, "length": length, "hits": hits, "min_clearance": min_clr}
+        cost = length if self.objective == "length" else t_min
+        F = cost + self.alpha * hits + penalty
+        return {"fitness": F, "length": length, "time": t_min, "hits": hits, "min_clearance": min_clr}
 
     def __call__(self, genes: np.ndarray) -> np.ndarray:
         self.n_evals += len(genes)
@@ -199,180 +227,6 @@ def fitness_loop(fit: PathFitness, genes: np.ndarray) -> np.ndarray:
         L = seg.sum()
         out.append((L + fit.alpha_m * hits, L, hits))
     return np.asarray(out)
-
-
-# ---------------------------------------------------------------- initialisation
-
-
-def random_init(fit: PathFitness, n_pop: int, budget: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
-    """The report's initialisation: random waypoints, keeping individuals with fitness
-    below alpha (collision-free) until ``n_pop`` are found or ``budget`` evaluations are
-    spent; the rest is filled with the least infeasible seen. Waypoints are drawn
-    uniformly over the free C-space cells (a point anywhere in such a cell), not over
-    the whole rectangle, where most would sit inside walls."""
-    free_idx = np.flatnonzero(fit.cs.free_cells.ravel())
-    g = fit.cs.grid
-    keep_x, keep_f = [], []
-    spent = 0
-    pool_x, pool_f = [], []
-    batch = max(4 * n_pop, 64)
-    while spent < budget and sum(len(k) for k in keep_x) < n_pop:
-        m = min(batch, budget - spent)
-        cells = free_idx[rng.integers(0, free_idx.size, size=m * fit.n)]
-        cxy = np.column_stack([cells % g.width, cells // g.width]) + rng.random((m * fit.n, 2)) - 0.5
-        X = np.clip(g.cell_to_world(cxy).reshape(m, -1), fit.xl, fit.xu)
-        F = fit(X)
-        spent += m
-        ok = F < fit.alpha_m
-        keep_x.append(X[ok])
-        keep_f.append(F[ok])
-        order = np.argsort(F[~ok])[:n_pop]
-        pool_x.append(X[~ok][order])
-        pool_f.append(F[~ok][order])
-    X = np.concatenate(keep_x)[:n_pop]
-    F = np.concatenate(keep_f)[:n_pop]
-    if len(X) < n_pop:
-        px, pf = np.concatenate(pool_x), np.concatenate(pool_f)
-        order = np.argsort(pf)[: n_pop - len(X)]
-        X, F = np.concatenate([X, px[order]]), np.concatenate([F, pf[order]])
-    return X, F, spent
-
-
-@dataclass(frozen=True)
-class Routes:
-    """Taut free-space routes from start to goal (string-pulled lattice paths)."""
-
-    polylines: list[np.ndarray]
-    inflation_m: float
-    corners: int
-
-
-def _lattice_paths(problem, sp, clr, rng, n_via, slack):
-    """Node paths on one lattice: the shortest, and via-node detours. None if the
-    lattice does not join start and goal."""
-    cs, r = problem.cspace, problem.radius_m
-    lat = routing.build_lattice(cs, sp, clr)
-    if lat.xy_m.shape[0] == 0:
-        return None
-    a = lat.nearest_free(problem.start_xy_m, cs, r)
-    b = lat.nearest_free(problem.goal_xy_m, cs, r)
-    if a is None or b is None:
-        return None
-    d, pred = routing.shortest_from(lat, [a, b])
-    total = float(d[0, b])
-    if not np.isfinite(total):
-        return None
-    paths = [routing.walk(pred[0], a, b)]
-    cand = np.flatnonzero(d[0] + d[1] <= slack * total)
-    if cand.size and n_via:
-        for v in rng.choice(cand, size=min(n_via, cand.size), replace=False):
-            p1 = routing.walk(pred[0], a, int(v))
-            p2 = routing.walk(pred[1], b, int(v))[::-1]
-            if p1 and p2:
-                paths.append(p1 + p2[1:])
-    return lat, paths, total, clr
-
-
-def find_routes(problem: PlanningProblem, rng: np.random.Generator, n_via: int = 5, slack: float = 1.3) -> Routes | None:
-    """The shortest lattice route plus up to ``n_via`` routes through random via nodes
-    whose detour is within ``slack`` of the shortest: different homotopy classes for
-    the population to start from.
-
-    Routes keep an extra clearance (half the radius, then a fifth) only where that
-    costs under 3 % of length: the spline then starts with room to round corners,
-    and a narrow passage on the shortest route is never traded for a long way round.
-    Only the chosen lattice's routes are string-pulled.
-    """
-    r = problem.radius_m
-    h = problem.grid.resolution_m
-    # About half a radius between lattice nodes on fine maps; the cells themselves on coarse ones.
-    spacing = h * max(1, int(np.floor(0.5 * r / h)))
-    plain = None
-    for sp in dict.fromkeys([spacing, h]):
-        plain = _lattice_paths(problem, sp, r, rng, n_via, slack)
-        if plain is not None:
-            spacing = sp
-            break
-    if plain is None:
-        return None
-    chosen, extra_m = plain, 0.0
-    for extra in (0.5 * r, 0.2 * r):
-        wide = _lattice_paths(problem, spacing, r + extra, rng, n_via, slack)
-        if wide is not None and wide[2] <= 1.03 * plain[2]:
-            chosen, extra_m = wide, extra
-            break
-    lat, paths, _, clr = chosen
-    polys = []
-    for p in paths:
-        pts = np.vstack([problem.start_xy_m, lat.xy_m[p], problem.goal_xy_m])
-        polys.append(routing.string_pull(problem.cspace, pts, clr))
-    if extra_m > 0:  # keep the tight shortest route too: it may be the better class
-        lat0, paths0, _, _ = plain
-        pts = np.vstack([problem.start_xy_m, lat0.xy_m[paths0[0]], problem.goal_xy_m])
-        polys.append(routing.string_pull(problem.cspace, pts, r))
-    return Routes(polys, extra_m, max(len(polys[0]) - 2, 0))
-
-
-def polyline_to_controls(poly: np.ndarray, n: int, multiplicity: int, degree: int = 3) -> np.ndarray:
-    """``n`` interior control points ``(n, 2)`` along the polyline ``poly`` (start and
-    goal excluded), at the Greville abscissae so the parameter speed is even.
-
-    With ``multiplicity`` > 1, the point nearest each corner is moved onto it and
-    repeated ``multiplicity`` times: a B-spline of that degree then passes through the
-    corner and is straight between corners, i.e. it *is* the (collision-free) route.
-    Falls back to the plain layout when the corners do not fit in ``n``.
-    """
-    corners = poly[1:-1]
-    m = len(corners)
-    distinct = n - (multiplicity - 1) * m if multiplicity > 1 else n
-    if multiplicity <= 1 or m == 0 or distinct < m:
-        return routing.resample_polyline(poly, n, bspline.greville(n + 2, degree)[1:-1])
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
-    frac = bspline.greville(distinct + 2, degree)[1:-1]
-    corner_frac = s[1:-1] / s[-1]
-    # snap one point per corner, in order, to the closest unused fraction
-    take = np.searchsorted(frac, corner_frac)
-    # corner i may use slots i .. distinct - m + i, which keeps them unique and ordered
-    take = np.clip(take, np.arange(m), distinct - m + np.arange(m))
-    for i in range(1, m):
-        take[i] = max(take[i], take[i - 1] + 1)
-    frac = frac.copy()
-    frac[take] = corner_frac
-    pts = routing.resample_polyline(poly, distinct, np.sort(frac))
-    reps = np.ones(distinct, int)
-    reps[take] = multiplicity
-    return np.repeat(pts, reps, axis=0)
-
-
-def routes_init(fit: PathFitness, routes: Routes, n_routed: int, jitter_m: float, rng) -> np.ndarray:
-    """``n_routed`` individuals seeded from the routes.
-
-    Each route is encoded evenly (at the Greville abscissae, so the spline rounds its
-    corners and samples cheaply) or, where that form collides, with each corner
-    repeated ``degree`` times (the spline is then the collision-free route itself).
-    So the shortest route never loses to a feasible detour merely because its smooth
-    form grazed a corner. The rest of the seeds are jittered copies, cycling over routes.
-    """
-    even = [polyline_to_controls(p, fit.n, 0, fit.degree).ravel() for p in routes.polylines]
-    pinned = [polyline_to_controls(p, fit.n, fit.degree, fit.degree).ravel() for p in routes.polylines]
-    both = np.asarray(even + pinned)
-    F = fit(both)
-    k = len(even)
-    feasible = F < fit.alpha_m
-    bases = [both[i] if feasible[i] or not feasible[i + k] else both[i + k] for i in range(k)]
-    out = bases[: min(n_routed, k)]
-    i = 0
-    while len(out) < n_routed:
-        base = bases[i % k]
-        out.append(np.clip(base + rng.normal(0.0, 1.0, base.shape) * jitter_m, fit.xl, fit.xu))
-        i += 1
-    return np.asarray(out)
-
-
-def waypoints_for(corners: int, cfg: PlannerConfig) -> int:
-    """Waypoints a route with ``corners`` turns needs: a repeated control point per
-    degree at each turn, and one more per turn to round it."""
-    return int(min(cfg.max_waypoints, max(cfg.waypoints, (cfg.degree + 1) * corners + 1)))
 
 
 # ---------------------------------------------------------------- the planner
@@ -414,26 +268,33 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
     if not problem.cspace.connected(problem.start_xy_m, problem.goal_xy_m):
         return _empty(problem, cfg, "no_path", "start and goal lie in different components of the free configuration space", t0)
     deadline = None if cfg.time_budget_s is None else t0 + cfg.time_budget_s
-    routes = find_routes(problem, rng) if cfg.init == "routes" else None
-    n = waypoints_for(routes.corners, cfg) if routes is not None else cfg.waypoints
+    routes = seeding.find_routes(problem, rng) if cfg.init == "routes" else None
+    n = seeding.waypoints_for(routes.corners, cfg) if routes is not None else cfg.waypoints
+    taut = None
+    if routes is not None and cfg.taut:
+        taut = seeding.taut_seed(problem, routes, cfg, lambda k: PathFitness(problem, k, cfg))
+        if taut is not None:
+            n = taut[0].n
     pop_log: list[tuple[int, np.ndarray]] = []
     best = None
     evals_total = 0
     gens_total = 0
     hist_all: dict[str, list] = {}
     while True:
-        fit = PathFitness(problem, n, cfg)
+        fit = taut[0] if taut is not None and taut[0].n == n else PathFitness(problem, n, cfg)
         if routes is not None:
             n_routed = max(1, int(round(cfg.route_fraction * cfg.population)))
-            Xr = routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng)
+            first = [taut[1]] if taut is not None and taut[0].n == n else []
+            Xr = seeding.routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng, first)
             budget = max(cfg.population - n_routed, 0) * 4
             X0, F0 = Xr, fit(Xr)
             if cfg.population - n_routed > 0:  # the rest random, already evaluated there
-                Xq, Fq, _ = random_init(fit, cfg.population - n_routed, budget, rng)
+                Xq, Fq, _ = seeding.random_init(fit, cfg.population - n_routed, budget, rng)
                 X0, F0 = np.vstack([Xr, Xq]), np.concatenate([F0, Fq])
-            tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)")
+            tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)"
+                         + (f" and the taut route ({taut[2].length_m:.2f} m)" if first else ""))
         else:
-            X0, F0, _ = random_init(fit, cfg.population, cfg.init_budget, rng)
+            X0, F0, _ = seeding.random_init(fit, cfg.population, cfg.init_budget, rng)
             tried.append(f"{n} waypoints, random feasible initialisation ({cfg.init_budget} evaluations budget)")
         remaining = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
         gcfg = ga_config(cfg, h, remaining)
@@ -450,7 +311,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             if k == "evaluations":
                 v = v + evals_total + n_init
             elif k != "diversity":
-                v = v / h
+                v = v * fit.report_scale
             hist_all.setdefault(k, []).extend(np.asarray(v, float).tolist())
         evals_total += fit.n_evals
         gens_total += res.generations
@@ -461,27 +322,30 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             break
         n = min(cfg.max_waypoints, 2 * n)
         if routes is None and cfg.init == "random":
-            routes = find_routes(problem, rng)
+            routes = seeding.find_routes(problem, rng)
             if routes is not None:
-                n = max(n, waypoints_for(routes.corners, cfg))
+                n = max(n, seeding.waypoints_for(routes.corners, cfg))
     fit, x, ok, res = best
     t = fit.terms(x[None], density=4)
     # hand on the samples at the validated 4x density: the chords the controller follows
     # then stray from the curve by (step/4)^2 kappa / 8, a fraction of a millimetre
     pts = fit.samples(x[None], density=4)[0]
+    prof = trajectory.profile(pts, fit.limits)
     status = "planned" if ok else "plan_failed"
     msg = "feasible path found" if ok else "no collision-free individual found; tried " + "; then ".join(tried)
     stop = res.stop_reason if ok else (res.stop_reason if res.stop_reason != "converged" else "converged_infeasible")
     return PlanResult(
         status=status, feasible=bool(ok), message=msg, stop_reason=stop,
         waypoints_xy_m=x.reshape(-1, 2), path_xy_m=pts,
-        fitness=float(t["length"][0] / h + fit.alpha_m / h * t["hits"][0]),
+        fitness=float(((t["length"] if fit.objective == "length" else t["time"])[0] + fit.alpha * t["hits"][0]) * fit.report_scale),
         length_m=float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()),
         min_clearance_m=float(t["min_clearance"][0]), collisions=int(t["hits"][0]),
         generations=gens_total, evaluations=evals_total, time_s=time.perf_counter() - t0,
         n_waypoints=fit.n, degree=fit.degree, alpha_cells=fit.alpha_m / h,
         history={k: np.asarray(v) for k, v in hist_all.items()}, population_genes=pop_log,
         routes_xy_m=list(routes.polylines) if routes is not None else [], tried=tried,
+        objective=cfg.objective, min_time_s=prof.min_time_s, max_curvature_per_m=float(np.abs(prof.kappa).max()),
+        tight_bends=trajectory.tight_bends(pts),
     )
 
 
@@ -490,7 +354,7 @@ def _empty(problem: PlanningProblem, cfg: PlannerConfig, status: str, msg: str, 
     return PlanResult(
         status=status, feasible=False, message=msg, stop_reason=status, waypoints_xy_m=z, path_xy_m=z,
         fitness=math.inf, length_m=0.0, min_clearance_m=0.0, collisions=0, generations=0, evaluations=0,
-        time_s=time.perf_counter() - t0, n_waypoints=0, degree=cfg.degree, alpha_cells=0.0,
+        time_s=time.perf_counter() - t0, n_waypoints=0, degree=cfg.degree, alpha_cells=0.0, objective=cfg.objective,
     )
 
 

@@ -30,13 +30,18 @@ def plan_section(plan, cspace_stats) -> dict[str, Any]:
     h = plan.history
     return {
         "feasible": bool(plan.feasible),
+        "objective": plan.objective,
         "fitness": _num(plan.fitness, 4),
+        "fitness_unit": "cells" if plan.objective == "length" else "s",
         "length_m": _num(plan.length_m, 4),
         "min_clearance_m": _num(plan.min_clearance_m, 4),
         "generations": int(plan.generations),
         "evaluations": int(plan.evaluations),
         "stop_reason": plan.stop_reason,
         "time_s": _num(plan.time_s, 4),
+        "min_time_s": _num(plan.min_time_s, 4),
+        "max_curvature_per_m": _num(plan.max_curvature_per_m, 3),
+        "tight_bends": list(plan.tight_bends),
         "message": plan.message,
         "n_waypoints": int(plan.n_waypoints),
         "degree": int(plan.degree),
