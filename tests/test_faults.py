@@ -113,14 +113,14 @@ def test_sonar_noise_is_on_the_readings():
 #: These scenarios were staged on the route-seeded paths (the box on s2's path, the
 #: shove where s1 passes a wall): they keep those paths, so the fault lands where it
 #: was staged. The taut paths face the same faults in `test_each_fault_alone_is_survived`.
-STAGED = "planner.taut=false"
+STAGED = ["planner.taut=false", "planner.mutation_rate=0.25", "planner.mutation_width_m=0.08", "planner.min_generations=25"]
 
 
 def test_gyro_heading_survives_the_shove_that_encoders_do_not():
     shove = "faults.push={time_s: 5.0, impulse_Ns: [0.0, 2.0]}"
     bare = "controller.localisation=none"
-    enc = run("s1", [shove, bare, STAGED])
-    gyro = run("s1", [shove, bare, "controller.heading_source=gyro", STAGED])
+    enc = run("s1", [shove, bare, *STAGED])
+    gyro = run("s1", [shove, bare, "controller.heading_source=gyro", *STAGED])
     assert enc.status != "reached"
     assert gyro.status == "reached" and gyro.collisions == 0
     assert run("s3", ["controller.heading_source=gyro"]).status == "reached"
@@ -142,7 +142,7 @@ def test_learnt_wheels_also_drive_the_robot():
     # +-10 %: the body rolls 1.6 degrees and the side sonars meet the floor at 3 m; the
     # filter leaves them out, learns the wheel, and the commands use what it learnt
     for e, k in ((0.1, 1.1), (-0.1, 0.9)):
-        r = run("s3", [f"faults.wheel_radius_error={e}", STAGED])
+        r = run("s3", [f"faults.wheel_radius_error={e}", *STAGED])
         assert r.status == "reached" and r.collisions == 0
         assert r.wheel_scales[0] == pytest.approx(k, abs=0.005)
         assert r.max_crosstrack_m < 0.02
@@ -157,7 +157,7 @@ def test_an_estimate_no_wheel_could_give_stops_the_robot():
 
 
 def test_on_ice_it_feels_the_slip_and_slows():
-    r = run("s1", ["faults.floor_friction=0.05", STAGED])
+    r = run("s1", ["faults.floor_friction=0.05", *STAGED])
     assert any(e.startswith("wheel slip") for e in r.events)
     assert r.status == "reached" and r.collisions == 0
     assert r.reach_time_s > 1.5 * r.min_time_s  # it drove slower than planned
@@ -165,7 +165,7 @@ def test_on_ice_it_feels_the_slip_and_slows():
 
 def test_a_box_the_map_does_not_hold_is_gone_round():
     box = (5.1, 8.6, 5.5, 9.0)  # on s2's path, past the partition
-    r = run("s2", [f"faults.obstacles=[[{box[0]}, {box[1]}, {box[2]}, {box[3]}]]", STAGED])
+    r = run("s2", [f"faults.obstacles=[[{box[0]}, {box[1]}, {box[2]}, {box[3]}]]", *STAGED])
     assert r.status == "reached" and r.collisions == 0
     assert r.guard_stops >= 1 and len(r.replans) >= 1
     assert any("the map does not hold" in e for e in r.events)

@@ -79,12 +79,16 @@ def span_speeds(ctrl: np.ndarray, degree: int) -> np.ndarray:
     return win.max(axis=2)
 
 
-@lru_cache(maxsize=1024)
-def _span_block(n_ctrl: int, degree: int, span: int, n: int, last: bool) -> np.ndarray:
-    k = effective_degree(n_ctrl, degree)
-    t = clamped_knots(n_ctrl, k)
-    lo, hi = t[k + span], t[k + span + 1]
-    u = np.linspace(lo, hi, n + 1)
+@lru_cache(maxsize=4096)
+def _local_block(local_knots: tuple[float, ...], degree: int, n: int, last: bool) -> np.ndarray:
+    """``(n or n + 1, degree + 1)`` values of the ``degree + 1`` basis functions alive on
+    one knot span, at ``n`` even parameters across it (and its end with ``last``). B-spline
+    values are unchanged by shifting and scaling the knots, so the span's local knots
+    are given normalised to [0, 1] on it: every interior span of a uniform knot vector
+    shares one block."""
+    t = np.asarray(local_knots)
+    k = degree
+    u = np.linspace(0.0, 1.0, n + 1)
     if not last:
         u = u[:-1]
     B = BSpline.design_matrix(u, t, k).toarray()
@@ -92,12 +96,37 @@ def _span_block(n_ctrl: int, degree: int, span: int, n: int, last: bool) -> np.n
     return B
 
 
+@lru_cache(maxsize=256)
+def _local_knots(n_ctrl: int, degree: int) -> tuple[tuple[float, ...], ...]:
+    """Per knot span, its local knots normalised to [0, 1] on the span (see `_local_block`)."""
+    k = effective_degree(n_ctrl, degree)
+    t = clamped_knots(n_ctrl, k)
+    out = []
+    for j in range(n_ctrl - k):
+        lo, hi = t[k + j], t[k + j + 1]
+        out.append(tuple(np.round((t[j : j + 2 * k + 2] - lo) / (hi - lo), 12).tolist()))
+    return tuple(out)
+
+
 def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarray:
     """Basis ``(M, n_ctrl)`` at parameters spaced uniformly within each knot span, with
-    ``per_span[j]`` intervals on span j (M = sum + 1). Blocks are cached per span and
-    count, so a new combination costs one stacking."""
+    ``per_span[j]`` intervals on span j (M = sum + 1). Span j's rows are nonzero in
+    columns ``j .. j + degree`` only; their values come from `_local_block`, shared by
+    every span with the same local knots and count, so a new combination costs one
+    placement per span, not one basis evaluation."""
+    k = effective_degree(n_ctrl, degree)
+    counts = np.asarray(per_span, np.int64)
+    rows = counts.copy()
+    rows[-1] += 1
+    out = np.zeros((int(rows.sum()), n_ctrl))
+    r0 = 0
     last = len(per_span) - 1
-    return np.vstack([_span_block(n_ctrl, degree, j, int(n), j == last) for j, n in enumerate(per_span)])
+    local = _local_knots(n_ctrl, k)
+    for j, n in enumerate(per_span):
+        blk = _local_block(local[j], k, int(n), j == last)
+        out[r0 : r0 + blk.shape[0], j : j + k + 1] = blk
+        r0 += blk.shape[0]
+    return out
 
 
 # Bounded: a long path's basis is several MB (8,000 samples x 115 control points), and a

@@ -120,11 +120,11 @@ SEED_PRESET: dict[str, Any] = {
 }
 #: The project's best measured settings (README, "Presets").
 DEFAULT_PRESET: dict[str, Any] = {
-    "population": 48, "waypoints": 5, "crossover_rate": 0.9, "mutation_rate": 0.25,
-    "tournament_size": 3, "mutation_width": 0.5, "max_generations": 150, "min_generations": 25,
+    "population": 48, "waypoints": 5, "crossover_rate": 0.9, "mutation_rate": 0.05,
+    "tournament_size": 3, "mutation_width": 0.5, "max_generations": 150, "min_generations": 10,
     "selection": "tournament", "crossover": "sbx", "mutation": "gaussian", "elitism": 2,
     "init": "routes", "grow_waypoints": True, "stall_generations": 10, "tolerance": 1e-3,
-    "mutation_width_m": 0.08, "mutation_decay": 0.05, "route_fraction": 1.0, "route_jitter_m": 0.05,
+    "mutation_width_m": 0.02, "mutation_decay": 0.05, "route_fraction": 1.0, "route_jitter_m": 0.05,
     "taut": True,
 }
 PRESETS = {"seed": SEED_PRESET, "default": DEFAULT_PRESET}

@@ -244,11 +244,16 @@ def ga_config(cfg: PlannerConfig, h_m: float, time_budget_s: float | None) -> GA
     )
 
 
-def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.ndarray):
+def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.ndarray, X0=None, F0=None):
     """The fittest individual whose spline is free at 4x the sampling density — checked
     both on the fitness's own sampling and on exactly the samples handed on. Candidates
-    are tried best first, so usually one is checked (once per run, not a hot path)."""
-    cand = np.vstack([x_best[None], X[np.argsort(F)]])
+    are tried best first, so usually one is checked (once per run, not a hot path);
+    the initial population (``X0``, ``F0``) last, so that children grazing a wall
+    between samples never leave the run worse than its seeds."""
+    cand = [x_best[None], X[np.argsort(F)]]
+    if X0 is not None:
+        cand.append(X0[np.argsort(F0)])
+    cand = np.vstack(cand)
     for x in cand:
         if fit.terms(x[None], density=4, details=False)["hits"][0] == 0:
             pts = fit.samples(x[None], density=4)[0]
@@ -315,7 +320,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             hist_all.setdefault(k, []).extend(np.asarray(v, float).tolist())
         evals_total += fit.n_evals
         gens_total += res.generations
-        x, ok = _validated_best(fit, res.X, res.F, res.x_best)
+        x, ok = _validated_best(fit, res.X, res.F, res.x_best, X0, F0)
         best = (fit, x, ok, res)
         out_of_time = deadline is not None and time.perf_counter() >= deadline
         if ok or not cfg.grow_waypoints or n >= cfg.max_waypoints or out_of_time:
