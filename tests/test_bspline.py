@@ -48,3 +48,28 @@ def test_span_basis_rows_are_a_partition_of_unity():
     B = bspline.span_basis(10, 3, (3, 1, 4, 2, 5, 1, 2))
     np.testing.assert_allclose(B.sum(axis=1), 1.0)
     assert B.shape == (3 + 1 + 4 + 2 + 5 + 1 + 2 + 1, 10)
+
+
+@pytest.mark.parametrize("n_ctrl,k", [(12, 3), (5, 3), (4, 3), (30, 2), (7, 5), (3, 1), (2, 1)])
+def test_own_design_matrix_is_scipys(n_ctrl, k):
+    from scipy.interpolate import BSpline
+
+    kk = bspline.effective_degree(n_ctrl, k)
+    t = bspline.clamped_knots(n_ctrl, kk)
+    u = np.concatenate([np.linspace(0, 1, 101), np.random.default_rng(0).random(50), [0.0, 1.0]])
+    np.testing.assert_allclose(bspline.design_matrix(u, t, kk), BSpline.design_matrix(u, t, kk).toarray(), atol=1e-13)
+
+
+def test_span_blocks_placed_by_their_local_knots_are_the_whole_basis():
+    from scipy.interpolate import BSpline
+
+    for n_ctrl, k in ((12, 3), (5, 3), (30, 2), (7, 5)):
+        kk = bspline.effective_degree(n_ctrl, k)
+        t = bspline.clamped_knots(n_ctrl, kk)
+        per = tuple(np.random.default_rng(n_ctrl).integers(1, 9, n_ctrl - kk).tolist())
+        us = []
+        for j, n in enumerate(per):
+            u = np.linspace(t[kk + j], t[kk + j + 1], n + 1)
+            us.append(u if j == len(per) - 1 else u[:-1])
+        ref = BSpline.design_matrix(np.concatenate(us), t, kk).toarray()
+        np.testing.assert_allclose(bspline.span_basis(n_ctrl, k, per), ref, atol=1e-13)

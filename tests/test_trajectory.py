@@ -88,3 +88,11 @@ def test_tight_bends_names_the_corner_and_its_radius():
     assert np.hypot(bends[0]["xy_m"][0] - 1 - r * math.sin(math.pi / 4), bends[0]["xy_m"][1] - r * (1 - math.cos(math.pi / 4))) < 0.05
     wide = np.vstack([xy[:50], np.column_stack([1 + 0.3 * np.sin(th), 0.3 - 0.3 * np.cos(th)])[1:]])
     assert tj.tight_bends(wide) == []
+
+
+@pytest.mark.parametrize("size", [1, 2, 5, 6])
+def test_moving_mean_is_ndimages_uniform_filter(size):
+    from scipy.ndimage import uniform_filter1d
+
+    a = np.random.default_rng(size).normal(size=(40, 3))
+    np.testing.assert_allclose(tj.moving_mean(a, size), uniform_filter1d(a, size, axis=0, mode="nearest"), atol=1e-12)

@@ -2,7 +2,8 @@
 
 The control polygon of an individual is ``S, P1..Pn, G`` (report Fig. 5, Eq. 3). A
 clamped knot vector makes the curve start at S and end at G. The basis matrix
-``B: (n_samples, n_ctrl)`` comes from `scipy.interpolate.BSpline.design_matrix` and is
+``B: (n_samples, n_ctrl)`` comes from `design_matrix` (Cox-de Boor, vectorised over the
+samples; held against `scipy.interpolate.BSpline.design_matrix` in the tests) and is
 cached per sample count, so decoding ``(n_pop, n_ctrl, 2)`` control points is
 ``B @ ctrl`` -> ``(n_pop, n_samples, 2)``.
 """
@@ -12,7 +13,39 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import BSpline
+
+
+def design_matrix(u: np.ndarray, t: np.ndarray, k: int) -> np.ndarray:
+    """Dense basis ``(len(u), len(t) - k - 1)``: the B-splines of degree ``k`` on the
+    knots ``t`` at the parameters ``u`` (within ``[t[k], t[-k-1]]``; the right end
+    belongs to the last non-empty span). The Cox-de Boor triangle, one step per degree,
+    each over all parameters at once; scipy is not imported for it (its interpolate
+    package costs a third of a second at start-up)."""
+    u = np.asarray(u, float)
+    t = np.asarray(t, float)
+    n = len(t) - k - 1
+    # the span t[i] <= u < t[i + 1], k <= i < n, with u == t[n] in the last non-empty one
+    i = np.clip(np.searchsorted(t, u, side="right") - 1, k, n - 1)
+    last = np.flatnonzero(t[k : n + 1] < t[n])
+    i = np.minimum(i, k + (last[-1] if last.size else 0))
+    N = np.zeros((len(u), k + 1))
+    N[:, 0] = 1.0
+    left = np.empty((len(u), k + 1))
+    right = np.empty((len(u), k + 1))
+    for j in range(1, k + 1):
+        left[:, j] = u - t[i + 1 - j]
+        right[:, j] = t[i + j] - u
+        saved = np.zeros(len(u))
+        for r in range(j):
+            den = right[:, r + 1] + left[:, j - r]
+            temp = np.divide(N[:, r], den, out=np.zeros(len(u)), where=den != 0)
+            N[:, r] = saved + right[:, r + 1] * temp
+            saved = left[:, j - r] * temp
+        N[:, j] = saved
+    B = np.zeros((len(u), n))
+    cols = (i - k)[:, None] + np.arange(k + 1)[None]
+    np.put_along_axis(B, cols, N, axis=1)
+    return B
 
 
 def effective_degree(n_ctrl: int, degree: int) -> int:
@@ -41,7 +74,7 @@ def basis_matrix(n_ctrl: int, degree: int, n_samples: int) -> np.ndarray:
     k = effective_degree(n_ctrl, degree)
     t = clamped_knots(n_ctrl, k)
     u = np.linspace(0.0, 1.0, n_samples)
-    B = BSpline.design_matrix(u, t, k).toarray()
+    B = design_matrix(u, t, k)
     B.setflags(write=False)
     return B
 
@@ -91,7 +124,7 @@ def _local_block(local_knots: tuple[float, ...], degree: int, n: int, last: bool
     u = np.linspace(0.0, 1.0, n + 1)
     if not last:
         u = u[:-1]
-    B = BSpline.design_matrix(u, t, k).toarray()
+    B = design_matrix(u, t, k)
     B.setflags(write=False)
     return B
 

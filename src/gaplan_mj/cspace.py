@@ -32,7 +32,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from .exceptions import ConfigError
@@ -91,6 +90,8 @@ def dilate_disc(blocked: np.ndarray, radius_cells: float) -> np.ndarray:
     h, _ = b.shape
     out = np.zeros(b.shape, dtype=bool)
     rows_by_w: dict[int, np.ndarray] = {}
+    from scipy import ndimage  # here, not at import: a C-space read from the cache never needs it
+
     for dy, w in halfw.items():
         if w not in rows_by_w:
             rows_by_w[w] = ndimage.maximum_filter1d(b, size=2 * w + 1, axis=1, mode="constant", cval=0).astype(bool)
@@ -193,6 +194,8 @@ class CSpace:
         b = np.pad(self.grid.blocked, pad, constant_values=True)
         hit = dilate_disc(b, r_cells - EPS_M / self.resolution_m)
         self.free_cells = ~hit[pad:-pad, pad:-pad]
+        from scipy import ndimage
+
         four = ndimage.generate_binary_structure(2, 1)
         self.labels, self.n_components = ndimage.label(self.free_cells, structure=four)
         self.labels = self.labels.astype(np.int32)
@@ -204,6 +207,8 @@ class CSpace:
         bp = np.pad(fine, 1, constant_values=False)
         # A node is on a blocked square iff one of the four sub-squares around it is blocked.
         marked = bp[:-1, :-1] | bp[1:, :-1] | bp[:-1, 1:] | bp[1:, 1:]
+        from scipy import ndimage
+
         return (ndimage.distance_transform_edt(~marked) * (self.resolution_m / s)).astype(np.float32)
 
     def _set_dense(self, field: np.ndarray) -> None:

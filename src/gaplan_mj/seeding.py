@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from . import bspline, routing, tangent, trajectory
 from .problem import PlanningProblem
@@ -230,7 +229,7 @@ def fit_controls(xy_m: np.ndarray, anchors_m: np.ndarray, s_m: np.ndarray, degre
     k = bspline.effective_degree(n_ctrl, degree)
     t = bspline.clamped_knots(n_ctrl, k)
     u = np.clip(np.interp(s_m, anchors_m, bspline.greville(n_ctrl, k)), 0.0, 1.0)
-    B = BSpline.design_matrix(u, t, k).toarray()
+    B = bspline.design_matrix(u, t, k)
     rhs = xy_m - B[:, :1] * xy_m[0] - B[:, -1:] * xy_m[-1]
     inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
     return inner

@@ -13,7 +13,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
+
+
+def moving_mean(a: np.ndarray, size: int) -> np.ndarray:
+    """The mean over ``size`` samples along axis 0, edges padded with the end values:
+    ``scipy.ndimage.uniform_filter1d(a, size, axis=0, mode="nearest")`` (the window of
+    sample i is ``i - size // 2 .. i + (size - 1) // 2``), by a cumulative sum."""
+    if size <= 1:
+        return np.asarray(a, float)
+    a = np.asarray(a, float)
+    lo, hi = size // 2, (size - 1) // 2
+    pad = np.concatenate([np.repeat(a[:1], lo, axis=0), a, np.repeat(a[-1:], hi, axis=0)])
+    c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(pad, axis=0)])
+    return (c[size:] - c[:-size]) / size
 
 
 @dataclass(frozen=True)
@@ -94,7 +106,7 @@ def _curvature(x: np.ndarray, y: np.ndarray, ds: np.ndarray, smooth_m: float):
         return np.zeros_like(x), z, z
     heading = np.unwrap(np.arctan2(np.gradient(y, axis=0), np.gradient(x, axis=0)), axis=0)
     win = max(1, int(round(smooth_m / max(float(np.median(ds)), 1e-9))))
-    kappa = uniform_filter1d(np.gradient(heading, axis=0) / ds, win, axis=0, mode="nearest")
+    kappa = moving_mean(np.gradient(heading, axis=0) / ds, win)
     return heading, kappa, np.gradient(kappa, axis=0) / ds
 
 
