@@ -76,3 +76,25 @@ def test_bad_input_exit_2(case, tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("gaplan-run: error: ") and "Traceback" not in err[0]
     assert expect in err[0], err[0]
     assert not out.exists() and summ.read_text() == "previous run"
+
+
+def test_an_output_path_that_cannot_be_written_is_one_line_and_exit_2_before_planning(tmp_path, capsys):
+    from conftest import SCENARIOS
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    code = main([str(SCENARIOS / "s3.yaml"), "--no-sim", "--quiet", "--no-rrd", "--no-pictures", "--summary", str(blocker / "s3.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1 and "cannot write" in err
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/proc/self"), reason="needs Linux's /proc to fail a write mid-run")
+def test_a_write_that_fails_mid_run_is_one_line_and_exit_1(capsys):
+    from conftest import SCENARIOS
+
+    # /proc passes the pre-flight check for root (then mkdir fails mid-run: exit 1) and
+    # fails it for anyone else (exit 2): either way, one line
+    code = main([str(SCENARIOS / "s3.yaml"), "--no-sim", "--quiet", "--no-rrd", "--no-pictures", "--summary", "/proc/nope/s3.json"])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert (code, "could not write" in err) in ((1, True), (2, False))

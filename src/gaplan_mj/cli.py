@@ -68,6 +68,19 @@ def _table(out) -> str:
     return "\n".join(lines)
 
 
+def _check_writable(path: Path) -> None:
+    """Raise `ConfigError` unless ``path``'s folder exists or can be made and is writable:
+    found before planning, not after a minute of it."""
+    import os
+
+    folder = path.parent if str(path.parent) else Path(".")
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(f"{path}: cannot write there ({probe} is not a writable folder)")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from .config import load_scenario
@@ -86,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
         for p in (rrd, summary, args.export_mjcf):
             if p is not None and p.exists() and p.is_dir():
                 raise ConfigError(f"{p}: is a folder; give a file path")
+            if p is not None:
+                _check_writable(p)
         text = args.scenario.read_text(errors="replace")
     except ConfigError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
@@ -95,7 +110,11 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     opts = RunOptions(rrd=rrd, summary=summary, no_sim=args.no_sim, spawn=args.spawn, export_mjcf=args.export_mjcf,
                       viewer=args.viewer, quiet=args.quiet, pictures=not args.no_pictures)
-    out = run(scn, text, opts, problem=problem)
+    try:
+        out = run(scn, text, opts, problem=problem)
+    except OSError as exc:  # a disk that fills or a folder that goes away mid-run
+        print(f"{PROG}: error: could not write the outputs: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
     if not args.quiet:
         print(_table(out))
     if out.status in ("no_path", "plan_failed"):
