@@ -141,38 +141,37 @@ def _local_knots(n_ctrl: int, degree: int) -> tuple[tuple[float, ...], ...]:
     return tuple(out)
 
 
-def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarray:
-    """Basis ``(M, n_ctrl)`` at parameters spaced uniformly within each knot span, with
-    ``per_span[j]`` intervals on span j (M = sum + 1). Span j's rows are nonzero in
-    columns ``j .. j + degree`` only; their values come from `_local_block`, shared by
-    every span with the same local knots and count, so a new combination costs one
-    placement per span, not one basis evaluation."""
+def span_basis_csr(n_ctrl: int, degree: int, per_span: tuple[int, ...], dtype=np.float64):
+    """Basis ``(M, n_ctrl)`` as a CSR matrix at parameters spaced uniformly within each
+    knot span, with ``per_span[j]`` intervals on span j (M = sum + 1). Span j's rows are
+    nonzero in columns ``j .. j + degree`` only, so a row holds ``degree + 1`` values
+    and decoding a population is a sparse product of cost M x (degree + 1) per
+    coordinate, not M x n_ctrl. The values come from `_local_block`, shared by every
+    span with the same local knots and count."""
+    from scipy.sparse import csr_matrix
+
     k = effective_degree(n_ctrl, degree)
-    counts = np.asarray(per_span, np.int64)
-    rows = counts.copy()
-    rows[-1] += 1
-    out = np.zeros((int(rows.sum()), n_ctrl))
-    r0 = 0
     last = len(per_span) - 1
     local = _local_knots(n_ctrl, k)
-    for j, n in enumerate(per_span):
-        blk = _local_block(local[j], k, int(n), j == last)
-        out[r0 : r0 + blk.shape[0], j : j + k + 1] = blk
-        r0 += blk.shape[0]
-    return out
+    blocks = [_local_block(local[j], k, int(n), j == last) for j, n in enumerate(per_span)]
+    data = np.concatenate([b.ravel() for b in blocks]).astype(dtype)
+    cols = np.concatenate([np.broadcast_to(np.arange(j, j + k + 1), b.shape).ravel() for j, b in enumerate(blocks)])
+    M = sum(b.shape[0] for b in blocks)
+    return csr_matrix((data, cols, np.arange(M + 1) * (k + 1)), shape=(M, n_ctrl))
 
 
-# Bounded: a long path's basis is several MB (8,000 samples x 115 control points), and a
-# few generations' worth of reuse is all the hit rate there is.
+def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarray:
+    """`span_basis_csr` as a dense array ``(M, n_ctrl)``."""
+    return span_basis_csr(n_ctrl, degree, per_span).toarray()
+
+
+# Bounded: a few generations' worth of reuse is all the hit rate there is.
 @lru_cache(maxsize=48)
-def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """`span_basis` and its row differences as float32, cached (the GA's hot path):
-    ``diff(B @ C) == diff(B) @ C``, so step vectors come from a GEMM, not a pass."""
-    B = span_basis(n_ctrl, degree, per_span)
-    dB = np.diff(B, axis=0).astype(np.float32)
-    B = B.astype(np.float32)
-    B.setflags(write=False)
-    dB.setflags(write=False)
+def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
+    """`span_basis_csr` and its row differences as float32 CSR, cached (the GA's hot
+    path): ``diff(B @ C) == diff(B) @ C``, so step vectors come from a product, not a pass."""
+    B = span_basis_csr(n_ctrl, degree, per_span, np.float32)
+    dB = (B[1:] - B[:-1]).tocsr()
     return B, dB
 
 

@@ -179,7 +179,7 @@ class PathFitness:
             length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
             if self.objective == "time":
                 # curvature from differences of float32 samples would be noise: float64
-                B64 = bspline.span_basis(ctrl.shape[1], self.degree, per_span)
+                B64 = bspline.span_basis_csr(ctrl.shape[1], self.degree, per_span)
                 c64 = ctrl[idx] * unit
                 t_min[idx] = trajectory.min_time_batch(B64 @ c64[:, :, 0].T, B64 @ c64[:, :, 1].T, self.limits)
             # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
