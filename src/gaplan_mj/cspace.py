@@ -42,14 +42,21 @@ from .maps import OccupancyGrid
 SUBCELL = 4
 
 
+#: Nodes per cell edge for a map too big for `SUBCELL` (up to 4,000^2 cells, 256 MB).
+COARSE_SUBCELL = 2
+
+
 def subcell_for(resolution_m: float, radius_m: float) -> int:
     """Nodes per cell edge: at least `SUBCELL`, and at least one node per quarter robot
     radius on coarse maps (10 per cell at 0.5 m), always even."""
     need = int(math.ceil(resolution_m / (0.25 * radius_m) - 1e-9))
     s = max(SUBCELL, need)
     return s + (s % 2)
-#: Above this many lattice nodes ``auto`` chooses ``sparse`` (256 MB of float32, ~2000^2 cells).
-DENSE_MAX_NODES = 64_000_000
+#: Above this many lattice nodes ``auto`` chooses ``sparse`` (256 MiB of float32: 4000^2 cells at
+#: 2 nodes per cell edge).
+DENSE_MAX_NODES = 2**26
+#: Above this many nodes at `SUBCELL` (about 1,000^2 cells), ``auto`` uses `COARSE_SUBCELL`.
+DENSE_FINE_MAX_NODES = 2**24
 #: Touching is allowed: overlap means closer than the radius by more than this [m]
 #: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
 EPS_M = 1e-6
@@ -141,6 +148,12 @@ class CSpace:
         self.subcell = subcell_for(grid.resolution_m, radius_m)
         n_nodes = (self.subcell * (h + 2) + 1) * (self.subcell * (w + 2) + 1)
         if representation == "auto":
+            coarse = (COARSE_SUBCELL * (h + 2) + 1) * (COARSE_SUBCELL * (w + 2) + 1)
+            if n_nodes > DENSE_FINE_MAX_NODES and coarse <= DENSE_MAX_NODES and self.subcell == SUBCELL:
+                # a big fine map: half the nodes per cell edge keeps it dense (lattice error
+                # 0.35 cell, re-queried exactly near thresholds), a quarter of the memory
+                # and of the distance transform's (which peaks at 16 bytes a node)
+                self.subcell, n_nodes = COARSE_SUBCELL, coarse
             representation = "dense" if n_nodes <= DENSE_MAX_NODES else "sparse"
         self.representation = representation
         est = self._estimate_bytes(n_nodes, h, w)

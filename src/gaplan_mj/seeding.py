@@ -229,10 +229,14 @@ def fit_controls(xy_m: np.ndarray, anchors_m: np.ndarray, s_m: np.ndarray, degre
     k = bspline.effective_degree(n_ctrl, degree)
     t = bspline.clamped_knots(n_ctrl, k)
     u = np.clip(np.interp(s_m, anchors_m, bspline.greville(n_ctrl, k)), 0.0, 1.0)
-    B = bspline.design_matrix(u, t, k)
-    rhs = xy_m - B[:, :1] * xy_m[0] - B[:, -1:] * xy_m[-1]
-    inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
-    return inner
+    from scipy.sparse import csr_matrix
+
+    B = csr_matrix(bspline.design_matrix(u, t, k))
+    rhs = xy_m - B[:, [0]].toarray() * xy_m[0] - B[:, [n_ctrl - 1]].toarray() * xy_m[-1]
+    Bi = B[:, 1:-1]
+    # the normal equations: B has degree + 1 values a row, so B^T B is banded and small
+    # (n_ctrl^2) where a dense least squares costs samples x n_ctrl^2
+    return np.linalg.solve((Bi.T @ Bi).toarray(), Bi.T @ rhs)
 
 
 def taut_seed(problem: PlanningProblem, routes: Routes, cfg, make_fit):
