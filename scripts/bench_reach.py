@@ -34,10 +34,12 @@ from gaplan_mj.planner import plan
 from gaplan_mj.problem import build_problem
 from gaplan_mj.sim import simulate
 
+from bench import MAPS  # scripts/ is on the path when a script runs
+
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"
-ROS = {"linorobot_lab": "maps/ros_linorobot_lab/lab.yaml", "nav2_depot": "maps/ros_nav2_depot/depot.yaml",
-       "tb3_world": "maps/ros_tb3_world/map.yaml"}
+#: the shared ROS maps, as the planner benchmark names them
+ROS = {name: spec["file"] for name, (map_set, spec, _) in MAPS.items() if map_set == "ros"}
 
 
 def scenarios(n_pairs: int):

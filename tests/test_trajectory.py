@@ -82,12 +82,12 @@ def test_tight_bends_names_the_corner_and_its_radius():
     xy = np.vstack([np.column_stack([np.linspace(0, 1, 50), np.zeros(50)]),
                     np.column_stack([1 + r * np.sin(th), r - r * np.cos(th)])[1:],
                     np.column_stack([np.full(50, 1 + r), np.linspace(r, 1, 50)])[1:]])
-    bends = tj.tight_bends(xy)
+    bends = tj.tight_bends(tj.profile(xy))
     assert len(bends) == 1
     assert bends[0]["radius_m"] == pytest.approx(r, rel=0.1)
     assert np.hypot(bends[0]["xy_m"][0] - 1 - r * math.sin(math.pi / 4), bends[0]["xy_m"][1] - r * (1 - math.cos(math.pi / 4))) < 0.05
     wide = np.vstack([xy[:50], np.column_stack([1 + 0.3 * np.sin(th), 0.3 - 0.3 * np.cos(th)])[1:]])
-    assert tj.tight_bends(wide) == []
+    assert tj.tight_bends(tj.profile(wide)) == []
 
 
 @pytest.mark.parametrize("size", [1, 2, 5, 6])

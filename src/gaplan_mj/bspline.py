@@ -15,12 +15,11 @@ from functools import lru_cache
 import numpy as np
 
 
-def design_matrix(u: np.ndarray, t: np.ndarray, k: int) -> np.ndarray:
-    """Dense basis ``(len(u), len(t) - k - 1)``: the B-splines of degree ``k`` on the
-    knots ``t`` at the parameters ``u`` (within ``[t[k], t[-k-1]]``; the right end
-    belongs to the last non-empty span). The Cox-de Boor triangle, one step per degree,
-    each over all parameters at once; scipy is not imported for it (its interpolate
-    package costs a third of a second at start-up)."""
+def _nonzero_basis(u: np.ndarray, t: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """The ``k + 1`` nonzero B-splines of degree ``k`` on the knots ``t`` at each
+    parameter ``u``: values ``(len(u), k + 1)``, the column of the first ``(len(u),)``
+    and the number of basis functions. The Cox-de Boor triangle, one step per degree,
+    each over all parameters at once."""
     u = np.asarray(u, float)
     t = np.asarray(t, float)
     n = len(t) - k - 1
@@ -42,10 +41,27 @@ def design_matrix(u: np.ndarray, t: np.ndarray, k: int) -> np.ndarray:
             N[:, r] = saved + right[:, r + 1] * temp
             saved = left[:, j - r] * temp
         N[:, j] = saved
-    B = np.zeros((len(u), n))
-    cols = (i - k)[:, None] + np.arange(k + 1)[None]
-    np.put_along_axis(B, cols, N, axis=1)
+    return N, i - k, n
+
+
+def design_matrix(u: np.ndarray, t: np.ndarray, k: int) -> np.ndarray:
+    """Dense basis ``(len(u), len(t) - k - 1)``: the B-splines of degree ``k`` on the
+    knots ``t`` at the parameters ``u`` (within ``[t[k], t[-k-1]]``; the right end
+    belongs to the last non-empty span). scipy is not imported for it (its interpolate
+    package costs a third of a second at start-up)."""
+    N, first, n = _nonzero_basis(u, t, k)
+    B = np.zeros((len(N), n))
+    np.put_along_axis(B, first[:, None] + np.arange(k + 1)[None], N, axis=1)
     return B
+
+
+def design_matrix_csr(u: np.ndarray, t: np.ndarray, k: int):
+    """`design_matrix` as CSR, without the dense array: ``k + 1`` values a row."""
+    from scipy.sparse import csr_matrix
+
+    N, first, n = _nonzero_basis(u, t, k)
+    cols = (first[:, None] + np.arange(k + 1)[None]).ravel()
+    return csr_matrix((N.ravel(), cols, np.arange(len(N) + 1) * (k + 1)), shape=(len(N), n))
 
 
 def effective_degree(n_ctrl: int, degree: int) -> int:
@@ -173,6 +189,13 @@ def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
     B = span_basis_csr(n_ctrl, degree, per_span, np.float32)
     dB = (B[1:] - B[:-1]).tocsr()
     return B, dB
+
+
+@lru_cache(maxsize=48)
+def span_basis64(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
+    """`span_basis_csr` in float64, cached: what curvature is read from (the time
+    objective), where float32 samples would be noise."""
+    return span_basis_csr(n_ctrl, degree, per_span)
 
 
 def span_counts(speeds: np.ndarray, max_step: float) -> tuple[int, ...]:

@@ -179,7 +179,7 @@ class PathFitness:
             length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
             if self.objective == "time":
                 # curvature from differences of float32 samples would be noise: float64
-                B64 = bspline.span_basis_csr(ctrl.shape[1], self.degree, per_span)
+                B64 = bspline.span_basis64(ctrl.shape[1], self.degree, per_span)
                 c64 = ctrl[idx] * unit
                 t_min[idx] = trajectory.min_time_batch(B64 @ c64[:, :, 0].T, B64 @ c64[:, :, 1].T, self.limits)
             # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
@@ -286,10 +286,12 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
     gens_total = 0
     hist_all: dict[str, list] = {}
     while True:
-        fit = taut[0] if taut is not None and taut[0].n == n else PathFitness(problem, n, cfg)
+        # the taut individual belongs to its own genome size (not to a grown one)
+        seeded = taut if taut is not None and taut[0].n == n else None
+        fit = seeded[0] if seeded is not None else PathFitness(problem, n, cfg)
         if routes is not None:
             n_routed = max(1, int(round(cfg.route_fraction * cfg.population)))
-            first = [taut[1]] if taut is not None and taut[0].n == n else []
+            first = [seeded[1]] if seeded is not None else []
             Xr = seeding.routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng, first)
             budget = max(cfg.population - n_routed, 0) * 4
             X0, F0 = Xr, fit(Xr)
@@ -297,7 +299,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
                 Xq, Fq, _ = seeding.random_init(fit, cfg.population - n_routed, budget, rng)
                 X0, F0 = np.vstack([Xr, Xq]), np.concatenate([F0, Fq])
             tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)"
-                         + (f" and the taut route ({taut[2].length_m:.2f} m)" if first else ""))
+                         + (f" and the taut route ({seeded[2].length_m:.2f} m)" if seeded is not None else ""))
         else:
             X0, F0, _ = seeding.random_init(fit, cfg.population, cfg.init_budget, rng)
             tried.append(f"{n} waypoints, random feasible initialisation ({cfg.init_budget} evaluations budget)")
@@ -350,7 +352,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
         history={k: np.asarray(v) for k, v in hist_all.items()}, population_genes=pop_log,
         routes_xy_m=list(routes.polylines) if routes is not None else [], tried=tried,
         objective=cfg.objective, min_time_s=prof.min_time_s, max_curvature_per_m=float(np.abs(prof.kappa).max()),
-        tight_bends=trajectory.tight_bends(pts),
+        tight_bends=trajectory.tight_bends(prof),
     )
 
 

@@ -229,9 +229,7 @@ def fit_controls(xy_m: np.ndarray, anchors_m: np.ndarray, s_m: np.ndarray, degre
     k = bspline.effective_degree(n_ctrl, degree)
     t = bspline.clamped_knots(n_ctrl, k)
     u = np.clip(np.interp(s_m, anchors_m, bspline.greville(n_ctrl, k)), 0.0, 1.0)
-    from scipy.sparse import csr_matrix
-
-    B = csr_matrix(bspline.design_matrix(u, t, k))
+    B = bspline.design_matrix_csr(u, t, k)
     rhs = xy_m - B[:, [0]].toarray() * xy_m[0] - B[:, [n_ctrl - 1]].toarray() * xy_m[-1]
     Bi = B[:, 1:-1]
     # the normal equations: B has degree + 1 values a row, so B^T B is banded and small

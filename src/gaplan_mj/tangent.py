@@ -38,6 +38,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from . import routing
 from .cspace import CSpace
 
 #: A tangent point is on the free boundary if its exact clearance is within this of rho [m].
@@ -228,8 +229,6 @@ def _bitangents(c1: np.ndarray, c2: np.ndarray, rho: float):
 def _route_bound(cs: CSpace, a: np.ndarray, b: np.ndarray, rho: float) -> float:
     """An upper bound [m] on the shortest length: a string-pulled lattice route at the
     full C-space radius (free at rho too), with slack for its lattice approximations."""
-    from . import routing
-
     h = cs.resolution_m
     sp = h * max(1, int(math.floor(0.5 * cs.radius_m / h)))
     for s in dict.fromkeys([sp, h]):
@@ -272,17 +271,13 @@ def shortest_path(cs: CSpace, start_xy_m, goal_xy_m, radius_m: float | None = No
         raise ValueError("start or goal is not free for the disc")
     if corridor is not None:
         route, width = np.asarray(corridor[0], float), float(corridor[1])
-        U = routing_length(route) * (1 + 1e-6) + 1e-6 if upper_bound_m is None else float(upper_bound_m)
+        U = routing.polyline_length(route) * (1 + 1e-6) + 1e-6 if upper_bound_m is None else float(upper_bound_m)
         return _search(cs, clr, s, g, rho, U, near=(route, rho + width))
     U = _route_bound(cs, s, g, rho) if upper_bound_m is None else float(upper_bound_m)
     res = _search(cs, clr, s, g, rho, U)
     if math.isfinite(U) and not res.length_m <= U * (1 + 1e-9):
         res = _search(cs, clr, s, g, rho, math.inf)
     return res
-
-
-def routing_length(xy_m: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(xy_m, axis=0), axis=1).sum())
 
 
 def distance_to_polyline(p: np.ndarray, poly: np.ndarray) -> np.ndarray:

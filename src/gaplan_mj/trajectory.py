@@ -190,11 +190,10 @@ def min_time_batch(x_m: np.ndarray, y_m: np.ndarray, limits: Limits, ds_m: float
 MIN_CORNER_RADIUS_M = 0.15
 
 
-def tight_bends(xy_m: np.ndarray, min_radius_m: float = MIN_CORNER_RADIUS_M) -> list[dict]:
-    """Where the path ``xy_m (M, 2)`` bends tighter than ``min_radius_m`` [m]: one entry
+def tight_bends(p: PathProfile, min_radius_m: float = MIN_CORNER_RADIUS_M) -> list[dict]:
+    """Where the profiled path ``p`` bends tighter than ``min_radius_m`` [m]: one entry
     per run of such samples (curvature as `profile` measures it), with the tightest
     point's position [m] and radius [m], and where along the path it starts [m]."""
-    p = profile(np.asarray(xy_m, float))
     k = np.abs(p.kappa)
     tight = k > 1.0 / min_radius_m
     if not tight.any():
