@@ -231,3 +231,19 @@ def test_ctrl_c_while_planning_keeps_the_generations_so_far(tmp_path):
     assert res.returncode == 0, res.stderr
     printed = subprocess.run([sys.executable, "-m", "rerun", "rrd", "print", str(tmp_path / "out.rrd")], capture_output=True, text=True)
     assert "plots/fitness/best" in printed.stdout + printed.stderr
+
+
+def test_summary_text_is_json_with_long_lists_on_one_line():
+    """`summary.dumps` is ``json.dumps(indent=1)`` but for lists over 64 items, which
+    the C encoder writes on one line (a path's 19k points took 0.45 s in pure Python)."""
+    import json as _json
+
+    from gaplan_mj.summary import dumps
+
+    doc = {"plan": {"path_world": [[0.5 * i, -1.25] for i in range(200)], "waypoints_world": [[1.0, 2.0]] * 3,
+                    "name": "a \u0000 b", "n": None}, "history": list(range(65)), "short": list(range(64))}
+    text = dumps(doc)
+    assert _json.loads(text) == doc
+    assert '"history": [0, 1, 2,' in text  # 65 items: one line
+    assert '"short": [\n  0,\n  1,' in text  # 64: as json.dumps(indent=1) writes it
+    assert sum(1 for line in text.splitlines() if "[[0.0, -1.25], [0.5, -1.25]" in line) == 1

@@ -143,3 +143,25 @@ def test_at_rest_a_box_in_front_of_the_sonars_does_not_lose_the_robot():
     assert not ekf.relocalise(1.0, math.pi)  # every echo costs alike: nowhere explains them
     assert ekf.relocalise(1.0, math.pi, short_weight=0.1)
     assert np.allclose(ekf.pose, truth, atol=1e-12)  # confirmed where it was, not moved
+
+
+def test_readings_that_pass_one_by_one_but_disagree_together_are_not_used():
+    """Across the 2 m room the left and right sonars (at +-90 deg) both read 0.15 m
+    further than expected. The filter, widened to 0.1 m across, lets each through on
+    its own, but together they say the room is 0.3 m wider than it is: only a turn
+    of 0.5 rad (10 sigma) explains both. Their joint NIS is far beyond chi-square(2) at
+    99.9 %, and the sweep is not used. The same two readings saying the robot is 0.15 m
+    further right are used."""
+    pose = (2.0, 1.0, 0.0)
+    ekf = SonarEKF(pose, MOUNTS, ROOM, TRACK_M, pose_sigma0=(0.1, 0.1, 0.05))
+    good = sweep(pose)
+    z = np.full(8, -1.0)
+    z[0], z[5] = good[0] + 0.15, good[5] + 0.15
+    r, _, H, _ = ekf.expected()
+    sd = ((H @ ekf.P[:3, :3]) * H).sum(axis=1) + (ekf.sonar_sigma_m + 0.01 * r) ** 2
+    assert np.all(0.15**2 <= 3.5**2 * sd[[0, 5]])  # each alone is inside its gate
+    assert ekf.update(z) == 0
+    assert ekf.pose == pytest.approx(pose)
+    z[5] = good[5] - 0.15
+    assert ekf.update(z) == 2
+    assert ekf.pose[1] < pose[1] - 0.1

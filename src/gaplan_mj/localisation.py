@@ -32,6 +32,9 @@ import numpy as np
 GATE_CHI2 = 3.5**2
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
+#: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
+#: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
+JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
 #: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
 RELOC_SWEEPS = 5
 #: Sonar distrust: the moving average's weight, and the reject shares at which a
@@ -294,6 +297,15 @@ class SonarEKF:
         Hk = Hp[idx]
         PHt = self.P[:, :3] @ Hk.T  # (5, k)
         S = Hk @ PHt[:3] + np.diag(R[idx])
+        # Each reading passed its own gate, but together they must agree too: a few
+        # echoes off walls other than the ones expected (a filter widened by a failed
+        # relocalisation, sonars on one wall) can each pass and jointly drag the pose
+        # 10 cm and 0.2 rad off in one sweep. Their joint NIS is then far out.
+        Si_nu = np.linalg.solve(S, nu[idx])
+        if len(idx) >= 2 and float(nu[idx] @ Si_nu) > JOINT_CHI2[min(len(idx), len(JOINT_CHI2) - 1)]:
+            self.rejected += len(idx)
+            self.used -= len(idx)
+            return 0
         K = np.linalg.solve(S, PHt.T).T  # S is symmetric
         self.mu = self.mu + K @ nu[idx]
         self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -87,13 +88,33 @@ def sim_section(res) -> dict[str, Any]:
     }
 
 
+def dumps(doc: Any, indent: int = 1) -> str:
+    """``json.dumps(doc, indent=indent)``, except that long lists (a path's thousands of
+    points) are written on one line by the C encoder: with ``indent`` set, json falls
+    back to its pure-Python encoder, which took 0.45 s for a 30 m path's 19k samples."""
+    long: list[str] = []
+
+    def shelve(o: Any) -> Any:
+        if isinstance(o, dict):
+            return {k: shelve(v) for k, v in o.items()}
+        if isinstance(o, list):
+            if len(o) > 64:
+                long.append(json.dumps(o))
+                return f"\x00{len(long) - 1}\x00"
+            return [shelve(v) for v in o]
+        return o
+
+    text = json.dumps(shelve(doc), indent=indent)
+    return re.sub(r'"\\u0000(\d+)\\u0000"', lambda m: long[int(m.group(1))], text)
+
+
 def write_json_atomic(path: Path, doc: dict) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent))
     try:
         with os.fdopen(fd, "w") as fh:
-            json.dump(doc, fh, indent=1)
+            fh.write(dumps(doc))
             fh.write("\n")
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
