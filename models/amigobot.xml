@@ -6,6 +6,13 @@
 
   <option timestep="0.002" integrator="implicitfast" cone="elliptic"/>
 
+  <!-- numbers the robot's software needs that no geom holds (models/README.md):
+       ARIA amigo DistConvFactor (wheel travel per encoder tick, m) and RobotRadius (m) -->
+  <custom>
+    <numeric name="aria_tick_m" data="0.0005083"/>
+    <numeric name="aria_robot_radius_m" data="0.18"/>
+  </custom>
+
   <default>
     <default class="amigobot">
       <default class="visual">

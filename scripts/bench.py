@@ -54,13 +54,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from gaplan_mj import bspline, routing, tangent
+from gaplan_mj.planner import bspline
+from gaplan_mj.planner import routing
+from gaplan_mj.planner import tangent
 from gaplan_mj.benchmark import ompl_cpp, path_metrics, random_pairs, scen_problems, timed_process, write_ompl_log
 from gaplan_mj.benchmark.problems import Problem
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import PlanningProblem, build_problem, to_world
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import PlanningProblem, build_problem, to_world
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"

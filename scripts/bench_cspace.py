@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gaplan_mj.cspace import CSpace
-from gaplan_mj.maps import OccupancyGrid, load_ros_yaml
+from gaplan_mj.grid.cspace import CSpace
+from gaplan_mj.grid.maps import OccupancyGrid, load_ros_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from gaplan_mj.config import load_scenario
-from gaplan_mj.planner import PathFitness, fitness_loop, plan
-from gaplan_mj.problem import build_problem
+from gaplan_mj.planner.fitness import PathFitness, fitness_loop
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -23,10 +23,10 @@ import numpy as np
 import yaml
 
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
-from gaplan_mj.tangent import shortest_path
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
+from gaplan_mj.planner.tangent import shortest_path
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"

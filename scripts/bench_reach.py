@@ -26,12 +26,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from gaplan_mj import trajectory
+from gaplan_mj.nav import profile as trajectory
 from gaplan_mj.benchmark import ompl_cpp
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.sim import simulate
 
 from bench import MAPS  # scripts/ is on the path when a script runs

@@ -22,9 +22,9 @@ import numpy as np
 
 from gaplan_mj.benchmark import timed_process
 from gaplan_mj.config import parse_scenario
-from gaplan_mj.maps import OccupancyGrid
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
+from gaplan_mj.grid.maps import OccupancyGrid
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -89,7 +89,7 @@ def bench_scaling(quick: bool) -> dict:
         print("length", L, by_len[L], flush=True)
     import mujoco
 
-    from gaplan_mj.scene import build_scene
+    from gaplan_mj.sim.scene import build_scene
 
     by_geoms = {}
     rng = np.random.default_rng(0)

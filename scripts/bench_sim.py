@@ -18,9 +18,9 @@ import mujoco
 import numpy as np
 
 from gaplan_mj.config import load_scenario
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
-from gaplan_mj.scene import build_scene
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
+from gaplan_mj.sim.scene import build_scene
 from gaplan_mj.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

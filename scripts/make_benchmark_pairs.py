@@ -19,9 +19,9 @@ import numpy as np
 import yaml
 
 from gaplan_mj.config import parse_scenario
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M, CSpace, robot_radius_m
-from gaplan_mj.tangent import shortest_path
-from gaplan_mj.problem import load_grid
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M, CSpace, robot_radius_m
+from gaplan_mj.planner.tangent import shortest_path
+from gaplan_mj.planner.problem import load_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = {

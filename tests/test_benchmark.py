@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaplan_mj import tangent
+from gaplan_mj.planner import tangent
 from gaplan_mj.benchmark import ompl_cpp, path_metrics, read_scen, scen_problems, write_ompl_log
 from gaplan_mj.benchmark.problems import random_pairs
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M, CSpace
-from gaplan_mj.maps import OccupancyGrid
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M, CSpace
+from gaplan_mj.grid.maps import OccupancyGrid
 
 ROOT = Path(__file__).resolve().parents[1]
 

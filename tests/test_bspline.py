@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from gaplan_mj import bspline
+from gaplan_mj.planner import bspline
 
 
 @pytest.mark.parametrize("n_ctrl, degree", [(7, 3), (4, 3), (3, 3), (12, 5), (5, 1), (9, 2)])

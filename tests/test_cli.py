@@ -238,7 +238,7 @@ def test_summary_text_is_json_with_long_lists_on_one_line():
     the C encoder writes on one line (a path's 19k points took 0.45 s in pure Python)."""
     import json as _json
 
-    from gaplan_mj.summary import dumps
+    from gaplan_mj.output.summary import dumps
 
     doc = {"plan": {"path_world": [[0.5 * i, -1.25] for i in range(200)], "waypoints_world": [[1.0, 2.0]] * 3,
                     "name": "a \u0000 b", "n": None}, "history": list(range(65)), "short": list(range(64))}

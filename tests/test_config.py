@@ -7,7 +7,7 @@ import pytest
 from conftest import SCENARIOS
 from gaplan_mj.config import PRESETS, load_scenario, parse_scenario
 from gaplan_mj.exceptions import ConfigError
-from gaplan_mj.problem import build_problem
+from gaplan_mj.planner.problem import build_problem
 
 BASE = {"map": "maps/lab.yaml", "start": [125, 250], "goal": [425, 425]}
 
@@ -41,7 +41,7 @@ def test_unknown_top_level_key():
         ({"start": [math.nan, 3]}, r"start\[0\]: Input should be a finite number"),
         ({"start": "here"}, r"start"),
         ({"planner": {"population": "many"}}, r"planner.population: .*valid integer.*'many'"),
-        ({"controller": {"type": "mpc"}}, r"controller.type: Input should be 'pid' or 'p_leader'"),
+        ({"controller": {"type": "mpc"}}, r"controller.type: Input should be 'pid', 'p_leader' or 'rpp'"),
         ({"map": {"file": "x.map"}}, None),
     ],
 )

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from gaplan_mj.config import ControllerConfig
-from gaplan_mj.control import TICK_M, Ghost, GoalApproach, Odometry, PLeaderController, RateLimiter, WheelPID, wheel_targets
-from gaplan_mj.maps import OccupancyGrid
-from gaplan_mj.scene import build_scene
-from gaplan_mj.trajectory import Limits, profile
+from gaplan_mj.nav.control import TICK_M, Ghost, GoalApproach, Odometry, PLeaderController, RateLimiter, WheelPID, wheel_targets
+from gaplan_mj.grid.maps import OccupancyGrid
+from gaplan_mj.sim.scene import build_scene
+from gaplan_mj.nav.profile import Limits, profile
 
 
 def test_wheel_targets_by_hand():

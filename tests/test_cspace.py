@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from conftest import exact_clearance
-from gaplan_mj.cspace import CSpace, dilate_disc
-from gaplan_mj.maps import OccupancyGrid
+from gaplan_mj.grid.cspace import CSpace, dilate_disc
+from gaplan_mj.grid.maps import OccupancyGrid
 
 
 def random_grid(h_m, seed=0, shape=(30, 40), p=0.08):

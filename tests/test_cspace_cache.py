@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from gaplan_mj import cspace_cache
+from gaplan_mj.grid import cache as cspace_cache
 from gaplan_mj.cli import main
-from gaplan_mj.cspace import CSpace
-from gaplan_mj.maps import OccupancyGrid
+from gaplan_mj.grid.cspace import CSpace
+from gaplan_mj.grid.maps import OccupancyGrid
 
 
 def _grid(flip=None):

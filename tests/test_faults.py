@@ -7,9 +7,9 @@ import pytest
 
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario
-from gaplan_mj.control import TICK_M, Odometry
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
+from gaplan_mj.nav.control import TICK_M, Odometry
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.run import plan_and_drive
 from gaplan_mj.sim import simulate
 
@@ -54,7 +54,7 @@ def test_thrown_off_the_path_it_replans_and_reaches():
     r = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])
     # thrown towards the partition, it is either more than replan_distance off the path
     # or held by the sonar guard well off it
-    assert any("left the path" in e or "off its path" in e for e in r.events)
+    assert any(e.kind == "left_path" or (e.kind == "guard_stop" and "off its path" in e["held"]) for e in r.events)
     assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
     t, path = r.replans[0]
     assert t > 5.0 and np.linalg.norm(path[-1] - r.log.true_pose[-1, :2]) < 0.06  # planned to the goal
@@ -77,7 +77,7 @@ def test_odometry_error_shows_as_drift():
 
 def test_shove_moves_the_robot_and_truth_recovers():
     r = run("s3", ["controller.pose_source=truth", "faults.push={time_s: 2.0, impulse_Ns: [0.0, -3.0]}"])
-    assert any("shoved" in e for e in r.events)
+    assert any(e.kind == "shoved" for e in r.events)
     assert r.max_crosstrack_m > 0.02  # the shove showed
     assert r.status == "reached" and r.collisions == 0
 
@@ -93,8 +93,7 @@ def run_no_replan(name, overrides):
 def test_leaving_the_path_stops_safely():
     r = run_no_replan("s3", ["controller.pose_source=truth", "faults.push={time_s: 2.0, impulse_Ns: [0.0, -12.0]}"])
     assert r.status == "not_reached" and r.collisions == 0
-    assert any("left the path" in e for e in r.events)
-    t_stop = float(next(e for e in r.events if "left the path" in e).split("t = ")[1].split(" s")[0])
+    t_stop = next(e.t_s for e in r.events if e.kind == "left_path")
     after = r.log.v_cmd_mps[r.log.t_s > t_stop]
     assert (np.diff(after) <= 1e-12).all() and after[-1] < 0.05  # ramps down, never drives on
 
@@ -129,10 +128,9 @@ def test_gyro_heading_survives_the_shove_that_encoders_do_not():
 def test_kidnapped_it_stops_finds_itself_and_replans():
     # carried 0.5 m and turned 90 degrees at rest: nothing but the sonars can tell
     r = run("s1", ["faults.kidnap={time_s: 5.0, offset: [0.5, 0.0, 90.0]}"])
-    assert any(e.startswith("kidnapped") for e in r.events)
-    assert any(e.startswith("localisation: lost") for e in r.events)
-    found = next(e for e in r.events if "sweeps at rest place the robot" in e)
-    t = float(found.split("t = ")[1].split(" s")[0])
+    assert any(e.kind == "kidnapped" for e in r.events)
+    assert any(e.kind == "localisation_untrusted" and e["why"].startswith("lost") for e in r.events)
+    t = next(e.t_s for e in r.events if e.kind == "relocalised")
     k = int(np.searchsorted(r.log.t_s, t, side="right"))  # the first sweep after it
     assert np.hypot(*(r.log.est_pose[k, :2] - r.log.true_pose[k, :2])) < 0.03  # found where it truly was
     assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
@@ -152,13 +150,13 @@ def test_an_estimate_no_wheel_could_give_stops_the_robot():
     # at -20 % the robot rocks onto its anti-tip skid and the right wheel lifts: no
     # wheel scale explains that, and it must stop, not drive on
     r = run("s1", ["faults.wheel_radius_error=-0.2"])
-    assert any("left the physical range" in e for e in r.events)
+    assert any(e.kind == "localisation_untrusted" and "left the physical range" in e["why"] for e in r.events)
     assert r.status == "not_reached" and r.collisions == 0 and not r.replans
 
 
 def test_on_ice_it_feels_the_slip_and_slows():
     r = run("s1", ["faults.floor_friction=0.05", *STAGED])
-    assert any(e.startswith("wheel slip") for e in r.events)
+    assert any(e.kind == "wheel_slip" for e in r.events)
     assert r.status == "reached" and r.collisions == 0
     assert r.reach_time_s > 1.5 * r.min_time_s  # it drove slower than planned
 
@@ -168,7 +166,7 @@ def test_a_box_the_map_does_not_hold_is_gone_round():
     r = run("s2", [f"faults.obstacles=[[{box[0]}, {box[1]}, {box[2]}, {box[3]}]]", *STAGED])
     assert r.status == "reached" and r.collisions == 0
     assert r.guard_stops >= 1 and len(r.replans) >= 1
-    assert any("the map does not hold" in e for e in r.events)
+    assert any(e.kind == "marking_unmapped" for e in r.events)
     xy = r.log.true_pose[:, :2]
     dx = np.maximum(np.maximum(box[0] - xy[:, 0], xy[:, 0] - box[2]), 0.0)
     dy = np.maximum(np.maximum(box[1] - xy[:, 1], xy[:, 1] - box[3]), 0.0)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gaplan_mj.ga import GAConfig, operators as op, run_ga
+from gaplan_mj.planner.ga import GAConfig, operators as op, run_ga
 
 
 def rastrigin(X):

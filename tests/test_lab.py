@@ -5,8 +5,8 @@ import pytest
 
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario
-from gaplan_mj.tangent import shortest_path
-from gaplan_mj.problem import build_problem
+from gaplan_mj.planner.tangent import shortest_path
+from gaplan_mj.planner.problem import build_problem
 
 TABLE5 = {"s1": 434.59, "s2": 478.47, "s3": 351.656}
 

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from gaplan_mj.control import TRACK_M
-from gaplan_mj.localisation import SonarEKF, cast_rays
+from gaplan_mj.nav.control import TRACK_M
+from gaplan_mj.nav.localisation import SonarEKF, cast_rays
 
 # a 4 m x 2 m room with 0.1 m thick walls, and a pillar
 ROOM = np.array([

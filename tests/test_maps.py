@@ -5,7 +5,7 @@ import pytest
 
 from conftest import MAPS
 from gaplan_mj.exceptions import MapError
-from gaplan_mj.maps import (
+from gaplan_mj.grid.maps import (
     FREE, OCCUPIED, UNKNOWN, OccupancyGrid, classify_grey, load_map_file, load_movingai, load_ros_yaml, parse_inline_grid,
 )
 

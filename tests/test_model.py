@@ -7,8 +7,8 @@ import pytest
 
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.problem import load_grid
-from gaplan_mj.scene import build_scene, merge_rectangles, robot_model_path
+from gaplan_mj.planner.problem import load_grid
+from gaplan_mj.sim.scene import build_scene, merge_rectangles, robot_model_path
 
 SCENES = {
     "lab": {"file": "maps/lab.yaml"},
@@ -57,7 +57,7 @@ def test_merge_rectangles_covers_exactly():
 def test_scene_steps_a_second_without_warnings(name):
     scn = parse_scenario({"map": SCENES[name], "start": [0, 0], "goal": [0, 0], "units": "metres"}, source=name, base_dir=SCENARIOS)
     grid = load_grid(scn)
-    from gaplan_mj.cspace import CSpace
+    from gaplan_mj.grid.cspace import CSpace
 
     cs = CSpace(grid, 0.21)
     ys, xs = np.nonzero(cs.free_cells)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, exact_clearance
 from gaplan_mj.config import load_scenario, parse_scenario
-from gaplan_mj.planner import PathFitness, fitness_loop, plan
-from gaplan_mj.problem import build_problem
+from gaplan_mj.planner.fitness import PathFitness, fitness_loop
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
 
 
 def inline_problem(rows, start, goal, res=0.1, **planner):
@@ -63,8 +64,8 @@ def test_vectorised_fitness_equals_the_loop():
 
 @pytest.mark.parametrize("name", ["s1", "s2", "s3"])
 def test_default_preset_is_near_the_geodesic(name):
-    from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
-    from gaplan_mj.tangent import shortest_path
+    from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
+    from gaplan_mj.planner.tangent import shortest_path
 
     scn = load_scenario(SCENARIOS / f"{name}.yaml")
     pb = build_problem(scn)
@@ -141,8 +142,8 @@ def test_time_budget_stops_the_run():
 
 
 def test_mark_seen_by_hand():
-    from gaplan_mj.maps import OCCUPIED, OccupancyGrid
-    from gaplan_mj.planner import mark_seen
+    from gaplan_mj.grid.maps import OCCUPIED, OccupancyGrid
+    from gaplan_mj.planner.replan import mark_seen
 
     grid = OccupancyGrid(np.zeros((10, 10), np.int8), 0.1, origin_xy_m=(1.0, 2.0))
     echoes = np.array([[1.55, 2.35]] * 5 + [[1.25, 2.95]] * 4 + [[0.5, 0.5]] * 9)  # cell (5, 3); (2, 9); outside
@@ -157,8 +158,8 @@ def test_mark_seen_by_hand():
 def test_default_is_near_the_exact_shortest_and_rounds_every_corner(name):
     # README "Results": s1-s3 within 0.5 % of the exact shortest disc path (at the
     # judge's radius - 1 cm, a true lower bound) and no corner tighter than 0.15 m
-    from gaplan_mj import tangent
-    from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M
+    from gaplan_mj.planner import tangent
+    from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
 
     scn = load_scenario(SCENARIOS / f"{name}.yaml")
     pb = build_problem(scn)

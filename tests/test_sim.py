@@ -5,8 +5,8 @@ import pytest
 
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario
-from gaplan_mj.planner import plan
-from gaplan_mj.problem import build_problem
+from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.sim import simulate
 
 

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from gaplan_mj import tangent
+from gaplan_mj.planner import tangent
 from gaplan_mj.config import load_scenario
-from gaplan_mj.cspace import THRESHOLD_TOLERANCE_M, CSpace
-from gaplan_mj.maps import OccupancyGrid
-from gaplan_mj.planner import plan
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M, CSpace
+from gaplan_mj.grid.maps import OccupancyGrid
+from gaplan_mj.planner.search import plan
 from conftest import SCENARIOS
-from gaplan_mj.problem import build_problem
+from gaplan_mj.planner.problem import build_problem
 
 
 def _grid(blocks, w=120, h=80, res=0.05):

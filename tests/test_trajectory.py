@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from gaplan_mj import trajectory as tj
+from gaplan_mj.nav import profile as tj
 
 LIM = tj.Limits()
 

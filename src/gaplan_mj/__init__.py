@@ -8,11 +8,11 @@ Data flows one way: scenario file -> `Scenario` -> `PlanningProblem` (map, C-spa
 __version__ = "0.1.0"
 
 from .config import PRESETS, Scenario, load_scenario, parse_scenario
-from .cspace import CSpace
+from .grid.cspace import CSpace
 from .exceptions import ConfigError, GaplanError, MapError
-from .maps import OccupancyGrid, load_map_file
-from .planner import PlanResult, plan
-from .problem import PlanningProblem, build_problem
+from .grid.maps import OccupancyGrid, load_map_file
+from .planner.search import PlanResult, plan
+from .planner.problem import PlanningProblem, build_problem
 
 __all__ = [
     "__version__", "PRESETS", "Scenario", "load_scenario", "parse_scenario", "CSpace", "ConfigError",

@@ -84,8 +84,8 @@ def _check_writable(path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from .config import load_scenario
-    from .cspace_cache import default_dir
-    from .problem import build_problem
+    from .grid.cache import default_dir
+    from .planner.problem import build_problem
     from .run import RunOptions, run
 
     overrides = list(args.set)

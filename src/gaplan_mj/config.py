@@ -131,7 +131,7 @@ PRESETS = {"seed": SEED_PRESET, "default": DEFAULT_PRESET}
 
 
 class ControllerConfig(_Strict):
-    type: Literal["pid", "p_leader"] = "pid"
+    type: Literal["pid", "p_leader", "rpp"] = "pid"
     lc: Finite = 10.0
     rc: Finite = 0.5
     pose_source: Literal["odometry", "truth"] = "odometry"
@@ -159,6 +159,21 @@ class ControllerConfig(_Strict):
     accel: Positive = 0.3
     decel: Positive = 0.75
     max_lat_accel: Positive = 0.3
+    # turn in place toward the path before following it, at the start and after every
+    # replan (Nav2's RotationShimController); None: on for pid and rpp, off for the
+    # report's p_leader
+    rotate_first: bool | None = None
+    # Regulated Pure Pursuit (controller.type: rpp), Nav2's parameter names and defaults
+    # but the speed: None drives at max_speed
+    rpp_desired_speed: Positive | None = None
+    rpp_lookahead_time: Positive = 1.5
+    rpp_min_lookahead: Positive = 0.3
+    rpp_max_lookahead: Positive = 0.9
+    rpp_min_radius: Positive = 0.9
+    rpp_min_speed: Positive = 0.25
+    rpp_approach_distance: Positive = 0.6
+    rpp_cost_scaling_dist: Positive = 0.6
+    rpp_cost_scaling_gain: Positive = 1.0
 
 
 class SimConfig(_Strict):

@@ -16,11 +16,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import bspline
+from .planner import bspline
 from .config import Scenario
-from .planner import PathFitness, PlanResult, plan, replanner
-from .problem import PlanningProblem, build_problem
-from .summary import SCHEMA, plan_section, sim_section, write_json_atomic
+from .planner.fitness import PathFitness
+from .planner.search import PlanResult, plan
+from .planner.replan import replanner
+from .planner.problem import PlanningProblem, build_problem
+from .output.summary import SCHEMA, plan_section, sim_section, write_json_atomic
 
 EXIT = {"reached": 0, "planned": 0, "not_reached": 1, "collision": 1, "no_path": 3, "plan_failed": 4, "interrupted": 130}
 
@@ -61,7 +63,7 @@ def _progress(total, desc, unit, quiet):
 
 def _sampler(problem: PlanningProblem, n_waypoints: int, degree: int):
     """Decode genes for display: ``(k, 2n)`` -> ``(k, POP_SAMPLES, 2)``."""
-    from .recording import POP_SAMPLES
+    from .output.recording import POP_SAMPLES
 
     def sample(X):
         ctrl = bspline.control_polygon(problem.start_xy_m, problem.goal_xy_m, X)
@@ -93,7 +95,7 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
     rng = np.random.default_rng(seed)
     rec = None
     if opts.rrd is not None or opts.spawn:
-        from .recording import Recorder
+        from .output.recording import Recorder
 
         rec = Recorder(opts.rrd, spawn=opts.spawn, grid=grid, name=scn.name, seed=seed)
         rec.log_inputs(scenario_text, resolved_yaml(scn), problem.start_xy_m, problem.goal_xy_m)
@@ -141,9 +143,9 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         if pr.feasible and opts.no_sim and rec is None and opts.export_mjcf is None:
             status = "planned"  # nothing below needs the MuJoCo scene: do not compile it
         elif pr.feasible:
-            from .scene import WALL_HEIGHT_M
-            from .sim import limits_from, simulate, start_yaw, world_scene
-            from .trajectory import profile
+            from .sim import simulate, start_yaw, world_scene
+            from .sim.scene import WALL_HEIGHT_M
+            from .nav.profile import limits_from, profile
 
             prof = profile(pr.path_xy_m, limits_from(scn.controller))
             yaw0 = start_yaw(scn, prof)
@@ -252,7 +254,7 @@ def _reproducible(summary: dict) -> dict:
 
 
 def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: PlanResult, sim) -> list[Path]:
-    from .plots import convergence_png, plan_png
+    from .output.plots import convergence_png, plan_png
 
     base = summary_path.with_suffix("")
     p1, p2 = Path(f"{base}_plan.png"), Path(f"{base}_convergence.png")

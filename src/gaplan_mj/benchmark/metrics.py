@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from ..cspace import CSpace
-from ..trajectory import Limits, profile
+from ..grid.cspace import CSpace
+from ..nav.profile import Limits, profile
 
 
 def path_metrics(judge: CSpace, xy_m: np.ndarray, reference_m: float, radius_m: float, tolerance_m: float, limits: Limits = Limits()) -> dict:

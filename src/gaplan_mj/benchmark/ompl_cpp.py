@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from ..cspace import EPS_M, CSpace, subcell_for
+from ..grid.cspace import EPS_M, CSpace, subcell_for
 
 PLANNERS = ("bitstar", "abitstar", "aitstar", "rrtstar", "informed_rrtstar", "rrtconnect")
 #: Largest bitmap written [nodes]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cspace import CSpace
+from ..grid.cspace import CSpace
 
 
 @dataclass(frozen=True)

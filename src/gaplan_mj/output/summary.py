@@ -84,7 +84,7 @@ def sim_section(res) -> dict[str, Any]:
         "realtime_factor": _num(res.realtime_factor, 2),
         "steps": int(res.steps),
         "start_yaw_deg": _num(math.degrees(res.start_yaw_rad), 3),
-        "events": list(res.events),
+        "events": [str(e) for e in res.events],
     }
 
 

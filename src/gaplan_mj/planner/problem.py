@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import Scenario
-from .cspace import EPS_M, CSpace, robot_radius_m
-from .exceptions import ConfigError
-from .maps import OccupancyGrid, load_map_file, parse_inline_grid
+from ..config import Scenario
+from ..grid.cspace import EPS_M, CSpace, robot_radius_m
+from ..exceptions import ConfigError
+from ..grid.maps import OccupancyGrid, load_map_file, parse_inline_grid
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .maps import FREE, OCCUPIED, OccupancyGrid
+from ..grid.maps import FREE, OCCUPIED, OccupancyGrid
+from ..robot import AMIGOBOT
 
 APP_ID = "gaplan_mj"
 #: population splines are drawn with this many samples (display only)
@@ -252,7 +253,7 @@ class Recorder:
         rr.send_columns("world/robot", indexes=tc, columns=rr.Transform3D.columns(translation=trans, quaternion=quat), recording=rec)
         rec.log("world/robot/body", rr.Boxes3D(centers=[[-0.01, 0.0, 0.035]], half_sizes=[[0.165, 0.1395, 0.055]], colors=[185, 20, 15], fill_mode="solid"), static=True)
         rec.log("world/robot/sonar_ring", rr.Points3D([[p[0], p[1], 0.04] for p in sp], radii=0.012, colors=[215, 190, 50]), static=True)
-        for k, (name, y) in enumerate((("left_wheel", 0.0909), ("right_wheel", -0.0909))):
+        for k, (name, y) in enumerate((("left_wheel", 0.5 * AMIGOBOT.track_m), ("right_wheel", -0.5 * AMIGOBOT.track_m))):
             phi = log.wheel_angle_rad[:, k]
             wq = np.column_stack([np.zeros(n), np.sin(0.5 * phi), np.zeros(n), np.cos(0.5 * phi)])
             rr.send_columns(f"world/robot/{name}", indexes=tc,

@@ -13,12 +13,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .trajectory import Limits, PathProfile
+from ..robot import AMIGOBOT
+from .profile import Limits, PathProfile
 
-#: ARIA amigo DistConvFactor: millimetres of wheel travel per encoder tick.
-TICK_M = 0.0005083
-WHEEL_RADIUS_M = 0.05
-TRACK_M = 0.1818
+#: ARIA amigo DistConvFactor: metres of wheel travel per encoder tick; the wheel radius
+#: and the track, all read from the MJCF (`gaplan_mj.robot`).
+TICK_M = AMIGOBOT.tick_m
+WHEEL_RADIUS_M = AMIGOBOT.wheel_radius_m
+TRACK_M = AMIGOBOT.track_m
 
 
 def wrap(a: float) -> float:
@@ -192,7 +194,30 @@ class Command:
     s_ghost: float
 
 
-class PIDController:
+class _GhostFollower:
+    """The `Follower` interface for the followers that chase a ghost on the profile."""
+
+    ghost: "Ghost"
+    tracker: PathTracker
+
+    @property
+    def done(self) -> bool:
+        return self.ghost.done
+
+    def reference_xy(self) -> tuple[float, float]:
+        x, y, _ = self.tracker.point(self.ghost.s_m)
+        return x, y
+
+    @property
+    def time_scale(self) -> float:
+        return self.ghost.speed
+
+    @time_scale.setter
+    def time_scale(self, value: float) -> None:
+        self.ghost.speed = value
+
+
+class PIDController(_GhostFollower):
     """Crosstrack and heading PID against the ghost.
 
     ``w = v kappa + kp_h e_psi - (kp_ct e + ki_ct I - kd_ct de/dt)`` with the derivative
@@ -236,7 +261,7 @@ class PIDController:
         return Command(v, w, ct, e_psi, s_r, self.ghost.s_m)
 
 
-class PLeaderController:
+class PLeaderController(_GhostFollower):
     """The report's leader-follower P controller (Table 4, gains Table 5).
 
     In ARIA's units: ``dist = |P - C| / 100`` with positions in mm, ``alpha - theta`` in

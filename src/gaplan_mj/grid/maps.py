@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .exceptions import MapError
+from ..exceptions import MapError
 
 FREE = 0
 OCCUPIED = 100

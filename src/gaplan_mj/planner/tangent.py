@@ -39,7 +39,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from . import routing
-from .cspace import CSpace
+from ..grid.cspace import CSpace
 
 #: A tangent point is on the free boundary if its exact clearance is within this of rho [m].
 EPS_M = 1e-6

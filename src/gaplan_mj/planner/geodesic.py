@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cspace import CSpace
+from ..grid.cspace import CSpace
 
 #: Largest sub-cell lattice built for the reference (a 256 m map at 0.13 m spacing).
 MAX_NODES = 4_000_000

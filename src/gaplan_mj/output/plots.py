@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .maps import FREE, OCCUPIED  # noqa: E402
+from ..grid.maps import FREE, OCCUPIED  # noqa: E402
 
 
 def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driven_xy=None, title: str = "",

@@ -10,23 +10,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from .maps import OccupancyGrid
+from ..grid.maps import OccupancyGrid
+from ..robot import model_path as robot_model_path
 
-MODEL_DIR = Path(__file__).resolve().parent / "models"
 WALL_HEIGHT_M = 0.5
-
-
-def robot_model_path() -> Path:
-    """``models/amigobot.xml``: packaged with gaplan_mj, and at the repository top level."""
-    packaged = MODEL_DIR / "amigobot.xml"
-    if packaged.is_file():
-        return packaged
-    return Path(__file__).resolve().parents[2] / "models" / "amigobot.xml"
 
 
 def merge_rectangles(blocked: np.ndarray) -> np.ndarray:

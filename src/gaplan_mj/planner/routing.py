@@ -13,7 +13,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .cspace import EPS_M, CSpace
+from ..grid.cspace import EPS_M, CSpace
 
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
 

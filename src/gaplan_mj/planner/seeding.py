@@ -23,7 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import bspline, routing, tangent, trajectory
+from . import bspline
+from . import routing
+from . import tangent
+from ..nav import profile as trajectory
 from .problem import PlanningProblem
 
 #: Clearance [m] the taut route keeps beyond the radius, for the B-spline fit's error

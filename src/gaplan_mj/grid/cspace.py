@@ -34,7 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .exceptions import ConfigError
+from ..exceptions import ConfigError
+from ..robot import AMIGOBOT
 from .maps import OccupancyGrid
 
 #: Lattice nodes per cell edge in the dense representation, at least: error <= sqrt(2)/2/4
@@ -60,7 +61,7 @@ DENSE_FINE_MAX_NODES = 2**24
 #: Touching is allowed: overlap means closer than the radius by more than this [m]
 #: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
 EPS_M = 1e-6
-ARIA_ROBOT_RADIUS_M = 0.18
+ARIA_ROBOT_RADIUS_M = AMIGOBOT.robot_radius_m
 #: Threshold tests (free or not) are within this of exact: dense readings are re-queried
 #: exactly near a threshold only on maps whose lattice error exceeds it (coarse cells);
 #: on finer maps re-querying the many samples of a path that hugs obstacles would double
@@ -169,7 +170,7 @@ class CSpace:
         cached, key = None, None
         self.cache_status = "off"
         if cache_dir is not None:
-            from . import cspace_cache
+            from . import cache as cspace_cache
 
             key = cspace_cache.cache_key(blocked, grid.resolution_m, grid.origin_xy_m, self.radius_m, representation, self.subcell)
             cached = cspace_cache.load(cache_dir, key)

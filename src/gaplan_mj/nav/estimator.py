@@ -1,0 +1,168 @@
+"""The pose the robot steers by: encoder odometry (with the gyro's heading if asked),
+corrected against the map by the sonar EKF 50 times a second and held in between as a
+map -> odometry transform (ROS's ``map -> odom``). One owner for all of it: the loop
+hands in wheel angles and sweeps, and reads a pose back."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from .control import TICK_M, TRACK_M, WHEEL_RADIUS_M, Odometry
+from .localisation import LOST_TICKS, SCALE_RANGE, SonarEKF
+
+#: Echoes of what the map does not hold are kept this long for a replan [s].
+UNMAPPED_WINDOW_S = 4.0
+#: Stopped because lost, the robot searches this far ([m], [rad]) once it has this many
+#: sweeps taken at rest ...
+RELOC_WIDE = (1.0, math.pi)
+RELOC_WIDE_SWEEPS = 5
+#: ... where, if the filter was tracking when the robot stopped, an echo nearer than
+#: the map says costs this share (it may be of something the map does not hold, like
+#: what stopped the robot).
+RELOC_WIDE_SHORT_WEIGHT = 0.1
+
+
+def compose(a, b):
+    """SE(2) ``a * b`` for poses ``(x, y, theta)``."""
+    c, s_ = math.cos(a[2]), math.sin(a[2])
+    return a[0] + c * b[0] - s_ * b[1], a[1] + s_ * b[0] + c * b[1], a[2] + b[2]
+
+
+def inverse(a):
+    c, s_ = math.cos(a[2]), math.sin(a[2])
+    return -c * a[0] - s_ * a[1], s_ * a[0] - c * a[1], -a[2]
+
+
+class PoseEstimator:
+    """Odometry, optionally the sonar EKF, and the correction between them.
+
+    Args:
+        pose0: The known start ``(x [m], y [m], theta [rad])``.
+        localisation: ``sonar`` (the EKF) or ``none`` (odometry alone).
+        pose_source: ``truth`` steers by the simulator's pose (no EKF), else ``estimate``.
+        heading_source: ``gyro`` integrates the gyro for heading, else the encoders.
+        sonar_mounts: ``(8, 3)`` x [m], y [m], heading [rad] in the robot frame.
+        walls_xyxy_m: ``(B, 4)`` the map's wall rectangles, for the EKF's ray casts.
+        sonar_range_m: The rangefinders' cutoff.
+        odometry_scales: The encoders' ``(distance, rotation)`` scale error (a fault).
+    """
+
+    def __init__(self, pose0, localisation: str, pose_source: str, heading_source: str, sonar_mounts: np.ndarray,
+                 walls_xyxy_m: np.ndarray, sonar_range_m: float, odometry_scales=(1.0, 1.0)):
+        self.odom = Odometry(tuple(pose0), WHEEL_RADIUS_M, TRACK_M, TICK_M, scale_dist=odometry_scales[0], scale_rot=odometry_scales[1])
+        self.use_truth = pose_source == "truth"
+        self.use_gyro = heading_source == "gyro"
+        self.ekf = None
+        if localisation == "sonar" and not self.use_truth:
+            self.ekf = SonarEKF(tuple(pose0), sonar_mounts, walls_xyxy_m, TRACK_M, max_range_m=sonar_range_m)
+        mounts = np.asarray(sonar_mounts, float)
+        self._mounts = mounts[:, :2].tolist()
+        self._mount_cs = list(zip(np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()))
+        self._corr = (0.0, 0.0, 0.0)
+        self._ekf_l = self._ekf_r = 0.0
+        self._gyro_acc = 0.0
+        #: ``(t [s], x [m], y [m])`` of echoes no mapped wall explains, placed by a pose
+        #: the filter vouched for: what a replan should go round.
+        self.unmapped: deque[tuple[float, float, float]] = deque()
+        #: Wheel scales the drive uses: the learnt ones, within what a wheel can be.
+        self.drive_scales = (1.0, 1.0)
+        self.pose = tuple(pose0)
+
+    # ---------------------------------------------------------------- every step
+
+    def on_step(self, phi_l_rad: float, phi_r_rad: float, dth_gyro_rad: float, true_pose) -> tuple[float, float, float]:
+        """Wheel angles and the gyro's yaw increment of one physics step -> the pose."""
+        self._gyro_acc += dth_gyro_rad
+        self.odom.update(phi_l_rad, phi_r_rad, dth_gyro_rad if self.use_gyro else None)
+        if self.use_truth:
+            self.pose = true_pose
+        elif self.ekf is not None:
+            self.pose = compose(self._corr, self.odom.pose)
+        else:
+            self.pose = self.odom.pose
+        return self.pose
+
+    # ---------------------------------------------------------------- every sweep
+
+    def on_sweep(self, t_s: float, sonar_m: np.ndarray) -> tuple[float, float, float]:
+        """Correct with one sweep ``(8,)`` [m] (-1: no echo) -> the pose."""
+        ekf = self.ekf
+        if ekf is not None:
+            odom = self.odom
+            ekf.predict(odom.left_m - self._ekf_l, odom.right_m - self._ekf_r, self._gyro_acc if self.use_gyro else None)
+            self._ekf_l, self._ekf_r = odom.left_m, odom.right_m
+            ekf.update(sonar_m)
+            self._corr = compose(ekf.pose, inverse(odom.pose))
+            self.pose = pose = ekf.pose
+            if len(ekf.unmapped) and not ekf.lost_for:
+                cp, sp = math.cos(pose[2]), math.sin(pose[2])
+                for i in ekf.unmapped.tolist():
+                    (mx, my), (c, s_) = self._mounts[i], self._mount_cs[i]
+                    bx, by = mx + sonar_m[i] * c, my + sonar_m[i] * s_
+                    self.unmapped.append((t_s, pose[0] + cp * bx - sp * by, pose[1] + sp * bx + cp * by))
+                while self.unmapped[0][0] < t_s - UNMAPPED_WINDOW_S:
+                    self.unmapped.popleft()
+            k_l, k_r = (min(max(k, SCALE_RANGE[0]), SCALE_RANGE[1]) for k in ekf.scales)
+            self.drive_scales = (k_l, k_r)
+        self._gyro_acc = 0.0
+        return self.pose
+
+    @property
+    def in_doubt(self) -> bool:
+        """The sweeps have disagreed for a while and no nearby pose explains them."""
+        return self.ekf is not None and self.ekf.lost_for >= LOST_TICKS
+
+    @property
+    def tracking(self) -> bool:
+        """The filter agreed with the last sweep (always, without a filter)."""
+        return self.ekf is None or not self.ekf.lost_for
+
+    @property
+    def relocalisations(self) -> int:
+        return self.ekf.relocalisations if self.ekf is not None else 0
+
+    def health(self, sweep_hz: float) -> str | None:
+        """Why the pose can no longer be trusted, or None (see `SonarEKF.health`)."""
+        return self.ekf.health(sweep_hz) if self.ekf is not None else None
+
+    def wheel_travel_m(self) -> tuple[float, float]:
+        return self.odom.left_m, self.odom.right_m
+
+    def unmapped_since(self, t_s: float) -> np.ndarray:
+        """``(K, 2)`` echoes of what the map does not hold seen since ``t_s``."""
+        return np.array([(x, y) for tt, x, y in self.unmapped if tt >= t_s])
+
+    # ---------------------------------------------------------------- at rest
+
+    @property
+    def can_relocalise(self) -> bool:
+        return self.ekf is not None
+
+    def sweeps_at_rest(self, n: int = RELOC_WIDE_SWEEPS) -> bool:
+        return self.ekf is not None and self.ekf.sweeps_at_rest(n)
+
+    def relocalise_wide(self, was_tracking: bool) -> tuple[bool, bool]:
+        """Search 1 m and any heading with the sweeps taken at rest: ``(found, moved)``.
+        A filter that was tracking when the robot stopped forgives echoes nearer than
+        the map (what stopped it may not be on the map)."""
+        ekf = self.ekf
+        before = ekf.relocalisations
+        found = ekf.relocalise(*RELOC_WIDE, short_weight=RELOC_WIDE_SHORT_WEIGHT if was_tracking else 1.0)
+        if found:
+            self._corr = compose(ekf.pose, inverse(self.odom.pose))
+            self.pose = ekf.pose
+        return found, ekf.relocalisations > before
+
+    # ---------------------------------------------------------------- results
+
+    @property
+    def wheel_scales(self) -> tuple[float, float] | None:
+        return self.ekf.scales if self.ekf is not None else None
+
+    @property
+    def sonar_counts(self) -> tuple[int, int]:
+        """Readings ``(used, rejected)`` by the filter."""
+        return (self.ekf.used, self.ekf.rejected) if self.ekf is not None else (0, 0)

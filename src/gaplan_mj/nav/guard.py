@@ -1,0 +1,104 @@
+"""The sonar guard: a speed cap from what the front sonars see, and the judgement that
+the robot is held up (stuck behind something, or following a wall instead of its path).
+
+A sonar's echo says something lies at that range somewhere in its 30 degree cone, not on
+its axis: an echo counts if any point of its arc lies in the corridor the body sweeps
+driving straight on (half-width plus a margin). The robot keeps a gap it can stop within
+at half its deceleration, after `GUARD_LATENCY_S` of driving on (a sweep's age, the
+wheels' lag), plus a buffer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .events import Event, event
+
+GUARD_SONARS = (1, 2, 3, 4)
+GUARD_HALF_WIDTH_M = 0.14 + 0.03
+GUARD_FRONT_M = 0.16
+GUARD_BUFFER_M = 0.03
+GUARD_LATENCY_S = 0.1
+GUARD_DECEL_SHARE = 0.5
+SONAR_HALF_CONE_RAD = math.radians(15.0)
+#: The guard holding the robot still this long counts as being stuck: stop and replan.
+GUARD_STUCK_S = 2.0
+#: Slowed by the guard below this [m/s] while more than this share of
+#: ``replan_distance`` off the path for this long [s]: the robot follows a wall, not
+#: its path, and stops to replan.
+GUARD_SLOW_MPS = 0.05
+GUARD_OFF_PATH_SHARE = 0.5
+GUARD_OFF_PATH_S = 0.5
+
+
+def guard_arcs(mounts: np.ndarray, n: int = 7) -> list[tuple[int, list[tuple[float, float, float, float]]]]:
+    """Per guard sonar, ``n`` rays across its cone as ``(mount x, mount y, cos, sin)``
+    in the robot frame."""
+    out = []
+    for i in GUARD_SONARS:
+        mx, my, ma = (float(v) for v in mounts[i])
+        out.append((i, [(mx, my, math.cos(a), math.sin(a)) for a in np.linspace(ma - SONAR_HALF_CONE_RAD, ma + SONAR_HALF_CONE_RAD, n)]))
+    return out
+
+
+def guard_gap(ranges_m, arcs) -> float:
+    """How far ahead of the body's front [m] the nearest echo of the guard sonars may
+    lie in the corridor it sweeps driving straight on (inf: nothing there)."""
+    ahead = math.inf
+    for i, rays in arcs:
+        r = float(ranges_m[i])
+        if r < 0:
+            continue
+        for mx, my, c, s_ in rays:
+            hx, hy = mx + r * c, my + r * s_
+            if hx > 0.0 and abs(hy) < GUARD_HALF_WIDTH_M and hx - GUARD_FRONT_M < ahead:
+                ahead = hx - GUARD_FRONT_M
+    return ahead
+
+
+class SonarGuard:
+    """Per sweep: `cap` the speed by the gap ahead, then `judge` whether the robot is
+    held up. ``decel_mps2`` is the robot's braking limit; ``replan_distance_m`` scales
+    the off-path rule."""
+
+    def __init__(self, sonar_mounts: np.ndarray, decel_mps2: float, replan_distance_m: float):
+        self.arcs = guard_arcs(sonar_mounts)
+        self.decel = decel_mps2
+        self.replan_d = replan_distance_m
+        #: The gap ahead at the last sweep [m] (inf: nothing seen).
+        self.ahead_m = math.inf
+        self._held_s = 0.0
+        self._off_s = 0.0
+
+    def cap(self, sonar_m, v_mps: float) -> float:
+        """The highest speed [m/s] from which the robot stops short of the echo ahead."""
+        self.ahead_m = guard_gap(sonar_m, self.arcs)
+        gap = self.ahead_m - GUARD_BUFFER_M - abs(v_mps) * GUARD_LATENCY_S
+        return math.sqrt(2.0 * GUARD_DECEL_SHARE * self.decel * max(0.0, gap))
+
+    def judge(self, t_s: float, dt_s: float, v_cap_mps: float, crosstrack_m: float, stopping: bool, path_done: bool) -> Event | None:
+        """A ``guard_stop`` event once the cap has held the robot still for
+        `GUARD_STUCK_S`, or slowed it well off its path for `GUARD_OFF_PATH_S`; else None.
+        ``dt_s`` is the time since the last sweep."""
+        held = None
+        if v_cap_mps < 0.02 and not stopping and not path_done:
+            self._held_s += dt_s
+            if self._held_s >= GUARD_STUCK_S:
+                held = f"for {self._held_s:.1f} s"
+        else:
+            self._held_s = 0.0
+        # held up while well off its path, the robot is not following the path any more
+        # but a wall: stop and plan again from here, rather than steering back along it
+        if v_cap_mps < GUARD_SLOW_MPS and abs(crosstrack_m) > GUARD_OFF_PATH_SHARE * self.replan_d and not stopping:
+            self._off_s += dt_s
+            if held is None and self._off_s >= GUARD_OFF_PATH_S:
+                held = f"{abs(crosstrack_m):.3f} m off its path for {self._off_s:.1f} s"
+        else:
+            self._off_s = 0.0
+        return None if held is None else event("guard_stop", t_s, ahead_m=self.ahead_m, held=held)
+
+    def reset(self) -> None:
+        """A new path: the timers start again."""
+        self._held_s = self._off_s = 0.0

@@ -1,0 +1,170 @@
+"""The supervisor's state machine: driving -> stopping -> at rest -> (relocalise) ->
+replan -> driving, or the end; at the path's end, docking onto the goal.
+
+It owns the path being followed (the follower and the tracker the truth is measured
+against), why the robot stopped, the replans and every event of the run. Components
+report to it (`stop`); the loop asks it for the gated command (`gate`) and, after each
+physics step, whether the run goes on (`settle`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from .control import WHEEL_RADIUS_M, Command, GoalApproach, PathTracker
+from .profile import Limits, profile
+from .estimator import UNMAPPED_WINDOW_S, PoseEstimator
+from .events import Event, event
+from .followers import Follower, make_follower
+from .monitors import OffPath
+
+#: At rest this long at the path's end but outside the goal tolerance, the robot
+#: turns to the goal and creeps onto it [s].
+DOCK_AFTER_S = 0.5
+#: Seconds at rest the robot waits for the sweeps it relocalises with.
+REST_SWEEPS_WAIT_S = 1.0
+
+
+class Supervisor:
+    """Args:
+        ctrl: The controller config (type, replan_distance, max_replans).
+        goal_xy_m: Where the run ends.
+        tolerance_m: The robot aims at this distance from the goal by its own belief.
+        stop_speed_mps: Wheel surface speed below which the robot is at rest.
+        limits: For the profiles of new paths.
+        replan: ``(pose[, echoes (K, 2)]) -> path (K, 2) | None``, or None.
+        clearance_m: ``(x, y) -> [m]`` the body's distance to the walls, for followers
+            that regulate their speed by it (rpp).
+    """
+
+    def __init__(self, ctrl, goal_xy_m, tolerance_m: float, stop_speed_mps: float, limits: Limits, replan=None,
+                 clearance_m=None):
+        self.ctrl, self.lim, self.replan = ctrl, limits, replan
+        self.clearance_m = clearance_m
+        self.gx, self.gy = float(goal_xy_m[0]), float(goal_xy_m[1])
+        self.tol, self.still = tolerance_m, stop_speed_mps
+        self.approach = GoalApproach(goal_xy_m)
+        self.off_path = OffPath(ctrl.replan_distance)
+        self.events: list[Event] = []
+        self.stopping = False
+        #: Why the localisation cannot be trusted ("lost", "scales"), if it cannot.
+        self.lost: str | None = None
+        self.docking = False
+        self.status = "not_reached"
+        self.reached_at_s: float | None = None
+        self.replans: list[tuple[float, np.ndarray]] = []
+        self.guard_stops = 0
+        self.n_replans = 0  # asked for, found or not
+        self._held_by_guard = False  # the last stop was the guard's: its replan marks what the sonars saw
+        self._still_since = 0.0
+        self._end_rest_since = 0.0
+        self.follower: Follower
+        self.truth: PathTracker
+        self.cmd: Command
+
+    def follow(self, prof, time_scale: float = 1.0) -> None:
+        """Follow a new path (its profile ``prof``)."""
+        self.follower = make_follower(self.ctrl, prof, self.lim, self.clearance_m, stop_within_m=self.tol)
+        self.follower.time_scale = time_scale
+        self.truth = PathTracker(prof)
+
+    def note(self, ev: Event | None) -> None:
+        if ev is not None:
+            self.events.append(ev)
+
+    def stop(self, ev: Event, by_guard: bool = False, lost: str | None = None) -> None:
+        """Stop (ramping down, never driving on) for the reason ``ev`` gives."""
+        self.stopping = True
+        self.note(ev)
+        if by_guard:
+            self.guard_stops += 1
+            self._held_by_guard = True
+        if lost is not None:
+            self.lost = lost
+
+    # ---------------------------------------------------------------- every step
+
+    def command(self, pose, dt_s: float) -> Command:
+        self.cmd = cmd = self.follower.command(pose, dt_s)
+        if self.docking:
+            cmd.v, cmd.w = self.approach.command(pose)
+        return cmd
+
+    def gate(self, t_s: float, v_cap_mps: float, w_cap_radps: float) -> tuple[float, float]:
+        """The step's (v, w) targets: the command within the caps, or (0, 0) stopping."""
+        cmd = self.cmd
+        if not self.stopping:
+            ev = self.off_path.check(t_s, cmd.crosstrack)
+            if ev is not None:
+                self.stop(ev)
+        if self.stopping:
+            return 0.0, 0.0
+        return min(cmd.v, v_cap_mps), max(-w_cap_radps, min(w_cap_radps, cmd.w))
+
+    def settle(self, t_s: float, dt_s: float, wheel_l_radps: float, wheel_r_radps: float, est: PoseEstimator,
+               time_scale: float, on_replan: Callable[[], None]) -> bool:
+        """After a physics step: reach, dock, or — stopped and at rest — relocalise and
+        replan. Returns False when the run is over."""
+        at_rest = abs(wheel_l_radps) * WHEEL_RADIUS_M < self.still and abs(wheel_r_radps) * WHEEL_RADIUS_M < self.still
+        if not (self.stopping and at_rest):
+            self._still_since = t_s
+        if self.stopping and at_rest:
+            return self._at_rest(t_s, est, time_scale, on_replan)
+        if self.follower.done and not self.stopping:
+            bx, by, _ = est.pose
+            d = math.hypot(bx - self.gx, by - self.gy)
+            if d <= self.tol and at_rest:
+                self.reached_at_s, self.status = t_s + dt_s, "reached"
+                return False
+            # p_leader stays the report's law to the end: its creeping finish is what
+            # Table 4's gains give
+            if not at_rest or self.docking or self.ctrl.type == "p_leader":
+                self._end_rest_since = t_s
+            elif t_s - self._end_rest_since >= DOCK_AFTER_S:
+                self.docking = True
+                self.note(event("docking", t_s, distance_m=d))
+        return True
+
+    def _at_rest(self, t: float, est: PoseEstimator, time_scale: float, on_replan) -> bool:
+        if est.can_relocalise and self.lost != "scales":
+            # before planning from where it believes it is, the robot checks that belief
+            # against sweeps taken at rest, searching 1 m and any heading
+            if not est.sweeps_at_rest() and t - self._still_since < REST_SWEEPS_WAIT_S:
+                return True  # let the sweeps of the robot at rest come in
+            found, moved = est.relocalise_wide(was_tracking=self.lost is None)
+            if not found:
+                self.note(event("not_found", t, reach_m=1.0))
+                return False
+            if self.lost is not None or moved:
+                self.note(event("relocalised", t, x_m=est.pose[0], y_m=est.pose[1]))
+            self.lost = None
+        c = self.ctrl
+        if self.lost is not None or self.replan is None or self.n_replans >= c.max_replans:
+            if self.replan is not None and self.lost is None:
+                self.note(event("replans_exhausted", t, replans=self.n_replans, max_replans=c.max_replans))
+            return False
+        self.n_replans = n = self.n_replans + 1
+        pose = est.pose
+        if self._held_by_guard and est.unmapped:
+            # held up by the guard, by something the map may not hold: plan round what
+            # the sonars saw nearer than the map's walls
+            seen = est.unmapped_since(t - UNMAPPED_WINDOW_S)
+            self.note(event("marking_unmapped", t, n=n, count=len(seen)))
+            new = self.replan(pose, seen)
+        else:
+            new = self.replan(pose)
+        self._held_by_guard = False
+        if new is None or len(new) < 2:
+            self.note(event("replan_failed", t, n=n, x_m=pose[0], y_m=pose[1]))
+            return False
+        prof = profile(np.asarray(new, float), self.lim)
+        self.follow(prof, time_scale)
+        self.docking = False
+        self.replans.append((t, prof.xy_m.copy()))
+        self.note(event("replanned", t, n=n, x_m=pose[0], y_m=pose[1], remaining_m=prof.s_m[-1]))
+        self.stopping = False
+        on_replan()
+        return True

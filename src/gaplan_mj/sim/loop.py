@@ -1,0 +1,189 @@
+"""The closed loop, as the robot works. Every physics step: read the plant -> odometry
+-> pose estimate -> follower command -> supervisor gate -> drive base -> faults ->
+``mj_step``. Every sensor tick: estimator update, monitors, guard, log row."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..config import Scenario
+from ..grid.cspace import ARIA_ROBOT_RADIUS_M, CSpace
+from ..nav.estimator import PoseEstimator
+from ..nav.events import event
+from ..nav.guard import SonarGuard
+from ..nav.monitors import SlipMonitor
+from ..nav.supervisor import Supervisor
+from ..nav.drive import DriveBase
+from ..nav.profile import PathProfile, limits_from, profile
+from .faults import FaultSchedule, world_scene
+from .log import Collisions, Crosstrack, SimResult, TickLog
+from .plant import Plant
+from .scene import Scene
+
+#: Speed limits while the localisation is in doubt [m/s], [rad/s].
+DOUBT_V_MPS = 0.05
+DOUBT_W_RADPS = 0.3
+
+
+def start_yaw(scn: Scenario, prof: PathProfile) -> float:
+    """``start_yaw_deg`` if given, else facing along the first 10 cm of the path."""
+    if scn.start_yaw_deg is not None:
+        return math.radians(scn.start_yaw_deg)
+    j = min(len(prof.xy_m) - 1, max(1, int(round(0.1 / prof.ds_m))))
+    d = prof.xy_m[j] - prof.xy_m[0]
+    return math.atan2(d[1], d[0])
+
+
+def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np.ndarray, *, on_progress=None,
+             viewer: bool = False, scene: Scene | None = None, rng: np.random.Generator | None = None, replan=None) -> SimResult:
+    """Run the closed loop until the goal is reached (and the robot nearly still) or
+    ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second.
+
+    Faults (``scenario.faults``) act in the simulated world or sensors, never in the
+    controller's belief; ``rng`` draws them (the run's generator, after planning). The
+    controller steers by the odometry, corrected against the map by the sonar EKF
+    (``controller.localisation: sonar``) at the sensor rate. The sonar guard caps the
+    speed so the robot can stop before what its front sonars see.
+
+    If the robot believes it is more than ``controller.replan_distance`` off the path
+    (or the guard holds it up) it stops — ramping down, never driving on — and
+    ``replan((x, y, theta)[, echoes]) -> path (K, 2) | None`` plans again from where it
+    believes it is, up to ``controller.max_replans`` times; without a new path the run
+    ends ``not_reached`` where it stopped.
+    """
+    rng = rng if rng is not None else np.random.default_rng(scn.planner.seed)
+    c, s = scn.controller, scn.sim
+    lim = limits_from(c)
+    prof = profile(path_xy_m, lim)
+    yaw0 = start_yaw(scn, prof)
+    scene = scene if scene is not None else world_scene(scn, cspace.grid, prof.xy_m[0], yaw0)
+    plant = Plant(scene)
+    dt = plant.dt
+    faults = FaultSchedule(scn.faults, dt, rng, cspace)
+    est = PoseEstimator((prof.xy_m[0][0], prof.xy_m[0][1], yaw0), c.localisation, c.pose_source, c.heading_source,
+                        plant.sonar_mounts, scene.walls_xyxy_m, plant.sonar_range_m, faults.odometry_scales)
+    # The robot aims at half the tolerance by its own belief, so that a little odometry
+    # drift does not leave it outside the tolerance in truth, which is what is judged.
+    sup = Supervisor(c, goal_xy_m, 0.5 * s.goal_tolerance, s.stop_speed, lim, replan, _body_clearance(cspace) if c.type == "rpp" else None)
+    sup.follow(prof)
+    drive, slip, track, hits = DriveBase(lim, c, plant.torque_limit_Nm), SlipMonitor(), Crosstrack(), Collisions()
+    guard = SonarGuard(plant.sonar_mounts, lim.decel, c.replan_distance) if c.sonar_guard else None
+    n_max = int(math.ceil(s.max_time / dt))
+    every = max(1, int(round(1.0 / (s.log_hz * dt))))
+    log = TickLog(n_max // every + 2)
+    v_cap = w_cap = math.inf
+    if viewer:
+        plant.open_viewer()
+    t0, step, next_progress = time.perf_counter(), 0, 1.0
+    try:
+        for step in range(n_max):
+            t = step * dt
+            phl, phr, wl, wr = plant.wheels()
+            true = plant.true_pose()
+            pose = est.on_step(phl, phr, plant.yaw_rate() * dt, true)
+            cmd = sup.command(pose, dt)
+            plant.actuate(*drive(*sup.gate(t, v_cap, w_cap), wl, wr, est.drive_scales, dt))
+            ct_true = sup.truth.locate(true[0], true[1])[1]
+            track.add(ct_true)
+            tick = step % every == 0
+            if tick:
+                plant.sensing(True)
+            for ev in faults.before_step(step, t, plant):
+                sup.note(ev)
+            plant.step()
+            faults.after_step(step, plant)
+            if tick:
+                plant.sensing(False)
+                sonar = faults.sonar(plant.sonar(), plant.sonar_range_m)
+                v_cap, w_cap = _sweep(t, every * dt, sonar, est, slip, guard, sup, drive.v)
+                log.row(t, true, est.odom.pose, est.pose, sup.follower.reference_xy(), drive.targets, (wl, wr), (phl, phr),
+                        sonar, ct_true, cmd.heading_err, drive.v, drive.w, plant.gyro_logged())
+                plant.sync_viewer()
+            if plant.touching_walls():
+                sup.note(hits.touch(t, true[0], true[1]))
+            if t >= next_progress:
+                next_progress += 1.0
+                if on_progress is not None:
+                    on_progress(t)
+            if not sup.settle(t, dt, wl, wr, est, slip.speed, guard.reset if guard is not None else _nothing):
+                break
+    except KeyboardInterrupt:
+        sup.status = "interrupted"
+    finally:
+        plant.close()
+    wall_s = time.perf_counter() - t0
+    return _result(sup, est, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, goal_xy_m, s.goal_tolerance)
+
+
+def _body_clearance(cspace: CSpace):
+    """``(x, y) -> [m]``: how far the robot's disc (ARIA's radius) is from the walls."""
+    def clearance_m(x: float, y: float) -> float:
+        return float(cspace.clearance(np.array([[x, y]]))[0]) - ARIA_ROBOT_RADIUS_M
+    return clearance_m
+
+
+def _nothing() -> None:
+    pass
+
+
+def _sweep(t: float, dt_s: float, sonar: np.ndarray, est: PoseEstimator, slip: SlipMonitor, guard: SonarGuard | None,
+           sup: Supervisor, v_mps: float) -> tuple[float, float]:
+    """One sensor tick: correct the pose, judge slip and the pose's health, cap the
+    speed by the guard. Returns the caps ``(v [m/s], w [rad/s])`` until the next."""
+    est.on_sweep(t, sonar)
+    # in doubt (the sweeps have disagreed for 0.1 s and a nearby pose does not explain
+    # them), creep until it agrees again or gives up
+    w_cap = DOUBT_W_RADPS if est.in_doubt else math.inf
+    if est.can_relocalise:
+        ev = slip.check(t, est.pose, est.wheel_travel_m(), est.drive_scales, est.tracking, est.relocalisations)
+        if ev is not None:
+            # the ghost only: the rate limiter keeps its full deceleration, which is the
+            # robot's ability to stop
+            sup.follower.time_scale = slip.speed
+            sup.note(ev)
+        if sup.lost is None:
+            why = est.health(1.0 / dt_s)
+            if why is not None:
+                # driving on a pose nobody can vouch for is how robots meet walls: stop,
+                # and only go on if a wider search, standing still, finds where it is
+                sup.stop(event("localisation_untrusted", t, why=why), lost="scales" if why.startswith("wheel scales") else "lost")
+    v_cap = guard.cap(sonar, v_mps) if guard is not None else math.inf
+    if w_cap < math.inf:
+        v_cap = min(v_cap, DOUBT_V_MPS)
+    if guard is not None:
+        ev = guard.judge(t, dt_s, v_cap, sup.cmd.crosstrack, sup.stopping, sup.follower.done)
+        if ev is not None:
+            sup.stop(ev, by_guard=True)
+    return v_cap, w_cap
+
+
+def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, track: Crosstrack, hits: Collisions,
+            prof: PathProfile, yaw0: float, cspace: CSpace, steps: int, wall_s: float, goal_xy_m, tolerance_m: float) -> SimResult:
+    sim_t = steps * plant.dt
+    fx, fy, _ = plant.true_pose()
+    final = math.hypot(fx - float(goal_xy_m[0]), fy - float(goal_xy_m[1]))
+    status = sup.status
+    if status == "reached" and final > tolerance_m:
+        status = "not_reached"
+        sup.note(event("false_goal", sim_t, distance_m=final))
+    if hits.count > 10:
+        sup.note(event("collisions_total", sim_t, count=hits.count))
+    if hits.count and status != "interrupted":
+        status = "collision"
+    lg = log.freeze()
+    pose = est.pose
+    pose_err = math.hypot(pose[0] - fx, pose[1] - fy)
+    used, rejected = est.sonar_counts
+    return SimResult(
+        status=status, reached=status == "reached", reach_time_s=sup.reached_at_s, collisions=hits.count,
+        max_crosstrack_m=track.max, rms_crosstrack_m=track.rms, final_distance_m=final,
+        min_time_s=prof.min_time_s, sim_time_s=sim_t, wall_time_s=wall_s, steps=steps,
+        min_clearance_m=float(cspace.clearance(lg.true_pose[:, :2]).min()) if log.k else float("nan"),
+        odometry_drift_m=math.hypot(est.odom.x - fx, est.odom.y - fy), realtime_factor=sim_t / max(wall_s, 1e-9),
+        start_yaw_rad=yaw0, log=lg, events=sup.events, pose_error_m=pose_err, max_pose_error_m=max(log.pose_err_max_m, pose_err),
+        wheel_scales=est.wheel_scales, sonar_used=used, sonar_rejected=rejected, relocalisations=est.relocalisations,
+        replans=sup.replans, guard_stops=sup.guard_stops,
+    )

@@ -1,0 +1,137 @@
+"""The plant: the one owner of MuJoCo's ``MjData``. It reads what the robot's hardware
+reports (wheel encoders and speeds, the gyro, the sonars on sensor ticks), applies the
+motor torques, steps the physics, and answers the simulation's own questions (the true
+pose, contacts with the walls) that no robot component may ask.
+
+Sensors are computed on sensor ticks only: eight rays against every wall box each 2 ms
+step would triple the cost of a step and nobody reads them that often. Between ticks
+the encoders are read straight from the wheel joints, the very values the
+``jointpos``/``jointvel`` sensors report.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from .scene import Scene
+
+SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
+
+
+def sonar_poses(model: mujoco.MjModel) -> np.ndarray:
+    """``(8, 3)`` sonar mountings in the robot frame: x [m], y [m], heading [rad] (the
+    rangefinder looks along its site's z axis)."""
+    out = []
+    for name in SONAR_NAMES:
+        site = model.site(name)
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, site.quat)
+        z = mat.reshape(3, 3)[:, 2]
+        out.append((float(site.pos[0]), float(site.pos[1]), math.atan2(z[1], z[0])))
+    return np.asarray(out)
+
+
+def yaw_of(q) -> float:
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class Plant:
+    """The robot and its world in MuJoCo (``scene``), stepped at its own timestep."""
+
+    def __init__(self, scene: Scene):
+        m = self.model = scene.model
+        d = self.data = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        self.dt = float(m.opt.timestep)
+        self._sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        m.opt.disableflags |= self._sensor_off
+        jl, jr = m.joint("left_wheel"), m.joint("right_wheel")
+        self._ql, self._qr = int(jl.qposadr[0]), int(jr.qposadr[0])
+        self._vl, self._vr = int(jl.dofadr[0]), int(jr.dofadr[0])
+        wall_geoms = np.flatnonzero(m.geom_bodyid == m.body("walls").id)
+        self._g_lo, self._g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
+        self._sonar_adr = [int(m.sensor(n).adr[0]) for n in SONAR_NAMES]
+        self._gyro_adr = int(m.sensor("imu_gyro").adr[0]) + 2
+        self._base = m.body("base").id
+        self.sonar_range_m = float(m.sensor_cutoff[m.sensor(SONAR_NAMES[0]).id]) or 5.0
+        self.sonar_mounts = sonar_poses(m)
+        self.torque_limit_Nm = float(m.actuator_ctrlrange[0, 1])
+        self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
+        self._view = None
+
+    # ---------------------------------------------------------------- the robot's view
+
+    def wheels(self) -> tuple[float, float, float, float]:
+        """Wheel angles [rad] and speeds [rad/s]: ``(phi_l, phi_r, w_l, w_r)``."""
+        q, v = self._qpos, self._qvel
+        return float(q[self._ql]), float(q[self._qr]), float(v[self._vl]), float(v[self._vr])
+
+    def yaw_rate(self) -> float:
+        """The gyro's z rate [rad/s] (the IMU site is aligned with the body)."""
+        return float(self._qvel[5])
+
+    def actuate(self, torque_l_Nm: float, torque_r_Nm: float) -> None:
+        self._ctrl[0] = torque_l_Nm
+        self._ctrl[1] = torque_r_Nm
+
+    def sensing(self, on: bool) -> None:
+        """Compute the sensors in the next step (on a sensor tick) or not."""
+        if on:
+            self.model.opt.disableflags &= ~self._sensor_off
+        else:
+            self.model.opt.disableflags |= self._sensor_off
+
+    def step(self) -> None:
+        mujoco.mj_step(self.model, self.data)
+
+    def sonar(self) -> np.ndarray:
+        """``(8,)`` ranges [m] of the last sensing step; -1 where nothing within range."""
+        sd = self._sd
+        return np.array([sd[a] for a in self._sonar_adr])
+
+    def gyro_logged(self) -> float:
+        """The IMU gyro's z reading of the last sensing step [rad/s]."""
+        return self._sd[self._gyro_adr]
+
+    # ---------------------------------------------------------------- the simulator's view
+
+    def true_pose(self) -> tuple[float, float, float]:
+        q = self._qpos
+        return float(q[0]), float(q[1]), yaw_of(q[3:7])
+
+    def touching_walls(self) -> bool:
+        d = self.data
+        if d.ncon and self._g_hi > self._g_lo:
+            gg = d.contact.geom
+            return bool(((gg >= self._g_lo) & (gg < self._g_hi)).any())
+        return False
+
+    def push(self, force_xy_N: tuple[float, float]) -> None:
+        """Apply a force on the body from now on (zero to release it)."""
+        self.data.xfrc_applied[self._base, 0:2] = force_xy_N
+
+    def carry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """Lift the robot to a pose and set it down at rest."""
+        q = self._qpos
+        q[0], q[1] = x_m, y_m
+        q[3:7] = (math.cos(0.5 * yaw_rad), 0.0, 0.0, math.sin(0.5 * yaw_rad))
+        self._qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def open_viewer(self) -> None:
+        from mujoco import viewer as mj_viewer
+
+        self._view = mj_viewer.launch_passive(self.model, self.data)
+
+    def sync_viewer(self) -> None:
+        if self._view is not None:
+            self._view.sync()
+
+    def close(self) -> None:
+        if self._view is not None:
+            self._view.close()
+            self._view = None

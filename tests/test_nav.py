@@ -1,0 +1,209 @@
+"""The robot's software without MuJoCo: the guard, the monitors, the supervisor's
+transitions and each follower against a known path (a kinematic unicycle)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gaplan_mj.config import ControllerConfig
+from gaplan_mj.nav.events import Event, event
+from gaplan_mj.nav.followers import SHIM_EXIT_RAD, RegulatedPurePursuit, RotationShim, make_follower
+from gaplan_mj.nav.guard import GUARD_OFF_PATH_S, GUARD_STUCK_S, SonarGuard
+from gaplan_mj.nav.monitors import SLIP_BACKOFF, SLIP_WINDOW, OffPath, SlipMonitor
+from gaplan_mj.nav.supervisor import DOCK_AFTER_S, Supervisor
+from gaplan_mj.nav.profile import Limits, profile
+
+LIM = Limits()
+
+
+def straight(length_m=3.0):
+    return profile(np.column_stack([np.linspace(0.0, length_m, 301), np.zeros(301)]), LIM)
+
+
+def arc(radius_m, angle_rad=math.pi / 2):
+    a = np.linspace(-math.pi / 2, -math.pi / 2 + angle_rad, 400)
+    return profile(np.column_stack([radius_m * np.cos(a), radius_m + radius_m * np.sin(a)]), LIM)
+
+
+def drive(follower, pose, steps, dt=0.002):
+    """A perfect unicycle: the command is the motion."""
+    x, y, th = pose
+    worst = 0.0
+    for k in range(steps):
+        cmd = follower.command((x, y, th), dt)
+        if k > steps // 2:
+            worst = max(worst, abs(cmd.crosstrack))
+        x, y, th = x + cmd.v * math.cos(th) * dt, y + cmd.v * math.sin(th) * dt, th + cmd.w * dt
+    return (x, y, th), worst
+
+
+def test_events_read_as_the_summary_always_said():
+    e = event("left_path", 12.345, crosstrack_m=0.3123, limit_m=0.3)
+    assert str(e) == "left the path by 0.312 m (> replan_distance 0.3 m) at t = 12.35 s: stopping"
+    assert e.kind == "left_path" and e["crosstrack_m"] == 0.3123 and e.t_s == 12.345
+    with pytest.raises(ValueError, match="not one of"):
+        Event("left_the_path", 1.0)
+
+
+def test_off_path_fires_beyond_the_replan_distance_only():
+    m = OffPath(0.3)
+    assert m.check(1.0, 0.29) is None and m.check(1.0, -0.3) is None
+    e = m.check(2.0, -0.31)
+    assert e.kind == "left_path" and e["crosstrack_m"] == pytest.approx(0.31)
+
+
+def test_slip_when_the_wheels_turn_and_the_robot_does_not():
+    m = SlipMonitor()
+    out = [m.check(0.02 * k, (0.0, 0.0, 0.0), (0.01 * k, 0.01 * k), (1.0, 1.0), True, 0) for k in range(SLIP_WINDOW)]
+    # the window is full at the 10th sweep: 0.09 m turned, 0 moved, over 0.25 x 0.09
+    assert out[:-1] == [None] * (SLIP_WINDOW - 1)
+    assert out[-1].kind == "wheel_slip" and out[-1]["wheels_m"] == pytest.approx(0.09) and out[-1]["moved_m"] == 0.0
+    assert m.speed == SLIP_BACKOFF
+    assert m.check(0.2, (0.0, 0.0, 0.0), (0.1, 0.1), (1.0, 1.0), True, 0) is None  # held off for 0.5 s
+    # moving as the wheels say: never a slip
+    ok = SlipMonitor()
+    assert all(ok.check(0.02 * k, (0.01 * k, 0.0, 0.0), (0.01 * k, 0.01 * k), (1.0, 1.0), True, 0) is None for k in range(40))
+    # a relocalisation (the estimate jumped) starts the window again
+    j = SlipMonitor()
+    for k in range(SLIP_WINDOW - 1):
+        j.check(0.02 * k, (0.0, 0.0, 0.0), (0.01 * k, 0.01 * k), (1.0, 1.0), True, 0)
+    assert j.check(0.2, (0.0, 0.0, 0.0), (0.1, 0.1), (1.0, 1.0), True, 1) is None
+
+
+def test_guard_cap_by_hand_and_its_two_ways_of_being_held():
+    # four guard sonars at the front centre, looking straight ahead: of the rays at 0,
+    # +-5, +-10, +-15 deg only 0 and +-5 meet a point 1 m out inside the 0.17 m corridor
+    mounts = np.zeros((8, 3))
+    mounts[:, 0] = 0.16
+    g = SonarGuard(mounts, decel_mps2=0.75, replan_distance_m=0.3)
+    r = np.full(8, -1.0)
+    r[2] = 1.0
+    v_cap = g.cap(r, 0.0)
+    assert g.ahead_m == pytest.approx(math.cos(math.radians(5.0)))
+    assert v_cap == pytest.approx(math.sqrt(2 * 0.5 * 0.75 * (math.cos(math.radians(5.0)) - 0.03)))
+    assert g.cap(np.full(8, -1.0), 0.5) == math.inf
+    dt = 0.02
+    n_stuck = int(round(GUARD_STUCK_S / dt))
+    held = [g.judge(k * dt, dt, 0.0, 0.0, False, False) for k in range(n_stuck)]
+    assert held[:-1] == [None] * (n_stuck - 1) and held[-1].kind == "guard_stop" and "for 2.0 s" in held[-1]["held"]
+    g.reset()
+    n_off = int(round(GUARD_OFF_PATH_S / dt))
+    off = [g.judge(k * dt, dt, 0.04, 0.2, False, False) for k in range(n_off)]
+    assert off[:-1] == [None] * (n_off - 1) and "0.200 m off its path" in off[-1]["held"]
+    assert g.judge(1.0, dt, 0.04, 0.2, True, False) is None  # already stopping
+
+
+class StubEstimator:
+    """What the supervisor reads of the estimator, without a filter."""
+
+    can_relocalise = False
+    unmapped = ()
+
+    def __init__(self, pose):
+        self.pose = pose
+
+
+def test_supervisor_stop_replan_and_give_up():
+    asked = []
+
+    def replan(pose, *seen):
+        asked.append(pose)
+        return None if len(asked) == 2 else np.column_stack([np.linspace(pose[0], 3.0, 50), np.zeros(50)])
+
+    c = ControllerConfig(max_replans=3, rotate_first=False)
+    sup = Supervisor(c, (3.0, 0.0), 0.025, 0.02, LIM, replan)
+    sup.follow(straight())
+    est = StubEstimator((1.0, 0.4, 0.0))
+    sup.command(est.pose, 0.002)
+    assert sup.gate(1.0, math.inf, math.inf) == (0.0, 0.0)  # 0.4 m off: stops at once
+    assert sup.stopping and sup.events[-1].kind == "left_path"
+    assert sup.settle(1.0, 0.002, 1.0, 1.0, est, 1.0, lambda: None)  # still rolling: no replan yet
+    reset = []
+    assert sup.settle(1.1, 0.002, 0.0, 0.0, est, 0.75, lambda: reset.append(1))  # at rest: replans
+    assert asked == [est.pose] and not sup.stopping and reset == [1] and len(sup.replans) == 1
+    assert sup.events[-1].kind == "replanned" and sup.follower.time_scale == 0.75
+    sup.stop(event("left_path", 2.0, crosstrack_m=0.4, limit_m=0.3))
+    assert not sup.settle(2.1, 0.002, 0.0, 0.0, est, 1.0, lambda: None)  # the second finds nothing
+    assert sup.events[-1].kind == "replan_failed" and sup.status == "not_reached"
+    # out of replans: one event, and the run ends
+    sup2 = Supervisor(ControllerConfig(max_replans=0), (3.0, 0.0), 0.025, 0.02, LIM, replan)
+    sup2.follow(straight())
+    sup2.stop(event("left_path", 1.0, crosstrack_m=0.4, limit_m=0.3))
+    assert not sup2.settle(1.0, 0.002, 0.0, 0.0, est, 1.0, lambda: None)
+    assert str(sup2.events[-1]) == "stopped at t = 1.00 s after 0 replans (max_replans 0)"
+
+
+def test_supervisor_reaches_or_docks_at_the_end():
+    c = ControllerConfig(rotate_first=False)
+    sup = Supervisor(c, (3.0, 0.0), 0.025, 0.02, LIM)
+    sup.follow(straight())
+    sup.follower.ghost.i = sup.follower.ghost.n  # the ghost has run the whole profile
+    assert not sup.settle(5.0, 0.002, 0.0, 0.0, StubEstimator((2.99, 0.0, 0.0)), 1.0, lambda: None)
+    assert sup.status == "reached" and sup.reached_at_s == pytest.approx(5.002)
+    # at rest 6 cm off the goal: after DOCK_AFTER_S it turns to the goal and creeps on
+    sup = Supervisor(c, (3.0, 0.0), 0.025, 0.02, LIM)
+    sup.follow(straight())
+    sup.follower.ghost.i = sup.follower.ghost.n
+    est = StubEstimator((2.98, 0.06, 0.0))
+    assert sup.settle(5.0, 0.002, 1.0, 1.0, est, 1.0, lambda: None) and not sup.docking  # 5 cm/s: rolling
+    assert sup.settle(5.0 + DOCK_AFTER_S, 0.002, 0.0, 0.0, est, 1.0, lambda: None) and sup.docking
+    assert sup.events[-1].kind == "docking" and sup.events[-1]["distance_m"] == pytest.approx(math.hypot(0.02, 0.06))
+
+
+@pytest.mark.parametrize("kind", ["pid", "rpp"])
+def test_each_follower_converges_onto_a_straight_path_and_ends_there(kind):
+    c = ControllerConfig(type=kind, rotate_first=False)
+    f = make_follower(c, straight(), LIM)
+    end, worst = drive(f, (0.0, 0.1, 0.0), 8000)  # 16 s for 3 m from 10 cm off
+    assert worst < 0.01
+    assert f.done
+    assert math.hypot(end[0] - 3.0, end[1]) < 0.03  # rpp stops within the 0.025 m it is given
+
+
+def test_p_leader_is_the_reports_slow_p_law():
+    # v = Lc / 100 * d [m/s]: the ghost waits at leader_gap (0.25 m) ahead, so 0.025 m/s;
+    # the crosstrack decays as the follower turns toward a leader on the path
+    f = make_follower(ControllerConfig(type="p_leader"), straight(), LIM)
+    _, _ = drive(f, (0.0, 0.1, 0.0), 2000)
+    cmd = f.command((0.05, 0.06, 0.0), 0.002)
+    assert cmd.v == pytest.approx(10.0 / 100.0 * math.hypot(f.reference_xy()[0] - 0.05, f.reference_xy()[1] - 0.06), rel=1e-9)
+    end, _ = drive(f, (0.0, 0.1, 0.0), 8000)
+    assert abs(end[1]) < 0.5 * 0.1
+
+
+def test_rpp_curvature_regulation_by_hand():
+    # on a circle the pure-pursuit arc through any point ahead on it is the circle: kappa = 1/R
+    R = 0.45
+    c = ControllerConfig(type="rpp", rotate_first=False)
+    f = RegulatedPurePursuit(c, arc(R, math.pi), LIM)
+    f.v = 0.4  # lookahead 0.6 m
+    cmd = f.command((0.0, 0.0, 0.0), 0.002)
+    # speed: 0.75 x R / min_radius (0.9) = 0.375, above min_speed, w = v / R
+    assert cmd.v == pytest.approx(0.75 * R / 0.9, rel=2e-3)
+    assert cmd.w == pytest.approx(cmd.v / R, rel=5e-3)
+    # and near a wall: 0.3 m of clearance of 0.6 halves the speed on a straight
+    g = RegulatedPurePursuit(c, straight(), LIM, clearance_m=lambda x, y: 0.3)
+    assert g.command((0.0, 0.0, 0.0), 0.002).v == pytest.approx(0.375)
+    h = RegulatedPurePursuit(c, straight(), LIM, clearance_m=lambda x, y: 0.01)
+    assert h.command((0.0, 0.0, 0.0), 0.002).v == pytest.approx(0.25)  # rpp_min_speed
+
+
+def test_rotation_shim_turns_in_place_first_and_the_ghost_waits():
+    prof = straight()
+    c = ControllerConfig(type="pid")
+    f = make_follower(c, prof, LIM)
+    assert isinstance(f, RotationShim)
+    x, y, th = 0.0, 0.0, math.pi / 2  # facing 90 deg off the path
+    first = f.command((x, y, th), 0.002)
+    assert first.v == 0.0 and first.w < 0.0  # turns right, on the spot
+    steps = 0
+    while f.active and steps < 5000:
+        cmd = f.command((x, y, th), 0.002)
+        th += cmd.w * 0.002
+        steps += 1
+    assert not f.active and abs(th) < SHIM_EXIT_RAD + 0.01
+    assert f.reference_xy() == pytest.approx((0.0, 0.0), abs=1e-3)  # the ghost waited (one step at the handover)
+    # aligned at the start: the shim stands aside from the first command
+    g = make_follower(c, prof, LIM)
+    assert g.command((0.0, 0.0, 0.05), 0.002).v >= 0.0 and g.active is False
