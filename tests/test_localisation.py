@@ -165,3 +165,18 @@ def test_readings_that_pass_one_by_one_but_disagree_together_are_not_used():
     z[5] = good[5] - 0.15
     assert ekf.update(z) == 2
     assert ekf.pose[1] < pose[1] - 0.1
+
+
+def test_of_three_readings_the_one_that_disagrees_is_dropped():
+    """The two front sonars (+-15 deg) see the east wall, the left one the north wall;
+    the front-left reads 0.3 m short. Alone it passes its gate, but with the others it
+    asks for a 0.3 rad turn (6 sigma): it is dropped, the two that agree are used, and
+    the pose stays."""
+    pose = (2.0, 1.0, 0.0)
+    ekf = SonarEKF(pose, MOUNTS, ROOM, TRACK_M, pose_sigma0=(0.1, 0.1, 0.05))
+    good = sweep(pose)
+    z = np.full(8, -1.0)
+    z[0], z[2], z[3] = good[0], good[2] - 0.3, good[3]
+    assert ekf.update(z) == 2
+    assert ekf.rejected == 1
+    assert np.hypot(ekf.pose[0] - pose[0], ekf.pose[1] - pose[1]) < 0.01 and abs(ekf.pose[2]) < 0.01

@@ -300,12 +300,19 @@ class SonarEKF:
         # Each reading passed its own gate, but together they must agree too: a few
         # echoes off walls other than the ones expected (a filter widened by a failed
         # relocalisation, sonars on one wall) can each pass and jointly drag the pose
-        # 10 cm and 0.2 rad off in one sweep. Their joint NIS is then far out.
-        Si_nu = np.linalg.solve(S, nu[idx])
-        if len(idx) >= 2 and float(nu[idx] @ Si_nu) > JOINT_CHI2[min(len(idx), len(JOINT_CHI2) - 1)]:
-            self.rejected += len(idx)
-            self.used -= len(idx)
-            return 0
+        # 10 cm and 0.2 rad off in one sweep. While their joint NIS is out, the reading
+        # furthest out on its own is dropped (not the sweep: the rest may be right).
+        # Two that disagree leave nothing to trust.
+        while len(idx) >= 2 and float(nu[idx] @ np.linalg.solve(S, nu[idx])) > JOINT_CHI2[min(len(idx), len(JOINT_CHI2) - 1)]:
+            drop = np.arange(len(idx)) if len(idx) == 2 else [int(np.argmax(nu[idx] ** 2 / Sd[idx]))]
+            idx = np.delete(idx, drop)
+            self.rejected += len(drop)
+            self.used -= len(drop)
+            if len(idx) == 0:
+                return 0
+            Hk = Hp[idx]
+            PHt = self.P[:, :3] @ Hk.T
+            S = Hk @ PHt[:3] + np.diag(R[idx])
         K = np.linalg.solve(S, PHt.T).T  # S is symmetric
         self.mu = self.mu + K @ nu[idx]
         self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
