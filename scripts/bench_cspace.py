@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from gaplan_mj.grid.cspace import CSpace
-from gaplan_mj.grid.maps import OccupancyGrid, load_ros_yaml
+from gaplan_mj.grid.maps import OccupancyGrid
+from gaplan_mj.grid.loaders import load_ros_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 

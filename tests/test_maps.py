@@ -5,9 +5,8 @@ import pytest
 
 from conftest import MAPS
 from gaplan_mj.exceptions import MapError
-from gaplan_mj.grid.maps import (
-    FREE, OCCUPIED, UNKNOWN, OccupancyGrid, classify_grey, load_map_file, load_movingai, load_ros_yaml, parse_inline_grid,
-)
+from gaplan_mj.grid.maps import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from gaplan_mj.grid.loaders import classify_grey, load_map_file, load_movingai, load_ros_yaml, parse_inline_grid
 
 
 def write_pgm(path, img: np.ndarray):

@@ -10,7 +10,8 @@ __version__ = "0.1.0"
 from .config import PRESETS, Scenario, load_scenario, parse_scenario
 from .grid.cspace import CSpace
 from .exceptions import ConfigError, GaplanError, MapError
-from .grid.maps import OccupancyGrid, load_map_file
+from .grid.loaders import load_map_file
+from .grid.maps import OccupancyGrid
 from .planner.search import PlanResult, plan
 from .planner.problem import PlanningProblem, build_problem
 

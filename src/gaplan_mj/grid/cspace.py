@@ -36,6 +36,7 @@ from scipy.spatial import cKDTree
 
 from ..exceptions import ConfigError
 from ..robot import AMIGOBOT
+from .disc import dilate_disc, disc_offsets_halfwidths  # noqa: F401 (part of this module's API)
 from .maps import OccupancyGrid
 
 #: Lattice nodes per cell edge in the dense representation, at least: error <= sqrt(2)/2/4
@@ -67,49 +68,6 @@ ARIA_ROBOT_RADIUS_M = AMIGOBOT.robot_radius_m
 #: on finer maps re-querying the many samples of a path that hugs obstacles would double
 #: the planner's time for a sub-centimetre gain.
 THRESHOLD_TOLERANCE_M = 0.01
-
-
-def disc_offsets_halfwidths(radius_cells: float) -> dict[int, int]:
-    """For a disc of ``radius_cells`` at a cell centre: row offset ``dy`` -> the largest
-    column offset ``|dx|`` whose cell square the disc overlaps (strictly)."""
-    out: dict[int, int] = {}
-    r2 = radius_cells * radius_cells
-    dy_max = int(math.floor(radius_cells + 0.5)) + 1
-    for dy in range(-dy_max, dy_max + 1):
-        ey = max(0.0, abs(dy) - 0.5)
-        rem = r2 - ey * ey
-        if rem <= 1e-9:
-            continue
-        # (dx - 0.5)^2 < rem  <=>  dx < 0.5 + sqrt(rem)
-        w = int(math.ceil(0.5 + math.sqrt(rem) - 1e-9)) - 1
-        out[dy] = max(w, 0)
-    return out
-
-
-def dilate_disc(blocked: np.ndarray, radius_cells: float) -> np.ndarray:
-    """Cells whose centre's disc of ``radius_cells`` overlaps a blocked square.
-
-    Done as a union of row-shifted running maxima (van Herk filters), O(rows of the
-    disc x cells), far cheaper than an EDT on large maps. Outside the array is free;
-    pad first to make it blocked.
-    """
-    halfw = disc_offsets_halfwidths(radius_cells)
-    b = blocked.astype(np.uint8)
-    h, _ = b.shape
-    out = np.zeros(b.shape, dtype=bool)
-    rows_by_w: dict[int, np.ndarray] = {}
-    from scipy import ndimage  # here, not at import: a C-space read from the cache never needs it
-
-    for dy, w in halfw.items():
-        if w not in rows_by_w:
-            rows_by_w[w] = ndimage.maximum_filter1d(b, size=2 * w + 1, axis=1, mode="constant", cval=0).astype(bool)
-        d = rows_by_w[w]
-        # out[y] |= d[y + dy]
-        if dy >= 0:
-            out[: h - dy] |= d[dy:]
-        else:
-            out[-dy:] |= d[: h + dy]
-    return out
 
 
 @dataclass(frozen=True)
@@ -278,9 +236,12 @@ class CSpace:
             np.clip(ix, 0, f.shape[1] - 1, out=ix)
             np.clip(iy, 0, f.shape[0] - 1, out=iy)
             return f[iy, ix]
-        return self._clearance_sparse(p)
+        return self.clearance_near(p)
 
-    def _clearance_sparse(self, p: np.ndarray) -> np.ndarray:
+    def clearance_near(self, p: np.ndarray) -> np.ndarray:
+        """Distance [m] from each point ``(N, 2)`` to the nearest of the few boundary
+        squares nearest by centre (the tree's answer, what ``sparse`` reads): exact
+        away from crowded corners, never short. 0 in blocked squares."""
         h = self.resolution_m
         _, idx = self._tree.query(p, k=self._k, workers=_workers(len(p)))
         idx = idx.reshape(len(p), -1)
@@ -365,7 +326,7 @@ class CSpace:
         amb = np.flatnonzero(np.abs(clearance_m - threshold_m) < self.dense_error_m)
         if amb.size:
             clearance_m = np.array(clearance_m, copy=True)
-            clearance_m[amb] = self._clearance_sparse(np.asarray(xy_m, float).reshape(-1, 2)[amb])
+            clearance_m[amb] = self.clearance_near(np.asarray(xy_m, float).reshape(-1, 2)[amb])
         return clearance_m
 
     def _band_for(self, radius_m: float) -> np.ndarray:
@@ -404,38 +365,16 @@ class CSpace:
         out = state == 0
         q = np.flatnonzero(state == 2)
         if q.size:
-            out[q] = self._clearance_sparse(p[q]) >= radius_m - EPS_M
-        return out
-
-    # ------------------------------------------------------------------ reachability
-
-    def cell_of(self, xy_m: np.ndarray) -> np.ndarray:
-        return self.grid.world_to_cell(xy_m)
-
-    def component_of(self, xy_m) -> set[int]:
-        """Labels of the free-cell components the point can step into directly: its own
-        cell, or a free 8-neighbour cell whose centre is joined to the point by a free
-        segment (for points whose own cell centre is not free)."""
-        p = np.asarray(xy_m, float).reshape(2)
-        cx, cy = self.cell_of(p)
-        h, w = self.free_cells.shape
-        out: set[int] = set()
-        if 0 <= cx < w and 0 <= cy < h and self.free_cells[cy, cx]:
-            return {int(self.labels[cy, cx])}
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                x, y = cx + dx, cy + dy
-                if 0 <= x < w and 0 <= y < h and self.free_cells[y, x]:
-                    c = self.grid.cell_to_world(np.array([x, y]))
-                    seg = p + np.linspace(0, 1, 16)[:, None] * (c - p)
-                    if self.is_free(seg).all():
-                        out.add(int(self.labels[y, x]))
+            out[q] = self.clearance_near(p[q]) >= radius_m - EPS_M
         return out
 
     def connected(self, a_xy_m, b_xy_m) -> bool:
         """Whether two free points lie in one component of the free C-space (at cell
-        resolution: a passage narrower than one cell between free centres counts as closed)."""
-        return bool(self.component_of(a_xy_m) & self.component_of(b_xy_m))
+        resolution: a passage narrower than one cell between free centres counts as
+        closed). See `gaplan_mj.grid.reach`."""
+        from .reach import connected
+
+        return connected(self, a_xy_m, b_xy_m)
 
 
 def _workers(n_points: int) -> int:
@@ -444,4 +383,5 @@ def _workers(n_points: int) -> int:
 
 
 def robot_radius_m(margin_m: float) -> float:
+    """The planning disc: ARIA's RobotRadius plus ``margin_m``."""
     return ARIA_ROBOT_RADIUS_M + float(margin_m)

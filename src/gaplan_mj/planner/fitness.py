@@ -132,7 +132,7 @@ class PathFitness:
                     ii = np.nonzero(amb)
                     world = np.column_stack([x[ii], y[ii]]).astype(np.float64) * unit + origin
                     clr = clr.copy()
-                    clr[ii] = self.cs._clearance_sparse(world).astype(np.float32)
+                    clr[ii] = self.cs.clearance_near(world).astype(np.float32)
             elif extra:
                 clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape).astype(np.float32)
             else:  # sparse, hot path: the band grid answers most samples without the tree

@@ -11,7 +11,8 @@ import numpy as np
 from ..config import Scenario
 from ..grid.cspace import EPS_M, CSpace, robot_radius_m
 from ..exceptions import ConfigError
-from ..grid.maps import OccupancyGrid, load_map_file, parse_inline_grid
+from ..grid.maps import OccupancyGrid
+from ..grid.loaders import load_map_file, parse_inline_grid
 
 
 @dataclass(frozen=True)
