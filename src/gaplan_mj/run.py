@@ -99,21 +99,7 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
 
         rec = Recorder(opts.rrd, spawn=opts.spawn, grid=grid, name=scn.name, seed=seed)
         rec.log_inputs(scenario_text, resolved_yaml(scn), problem.start_xy_m, problem.goal_xy_m)
-    summary = {
-        "schema": SCHEMA, "scenario": scn.name, "status": "interrupted", "seed": seed,
-        "map": {"width": grid.width, "height": grid.height, "resolution": grid.resolution_m,
-                "origin": [grid.origin_xy_m[0], grid.origin_xy_m[1]], "source": grid.source, **grid.counts(),
-                "cspace_cache": problem.cspace.cache_status},
-        "start": {"cell": np.round(problem.start_cell, 3).tolist(), "world": np.round(problem.start_xy_m, 4).tolist()},
-        "goal": {"cell": np.round(problem.goal_cell, 3).tolist(), "world": np.round(problem.goal_xy_m, 4).tolist()},
-        "robot": {"radius_m": problem.radius_m, "margin_m": scn.robot.margin},
-        "planner": {"preset": scn.planner.preset},
-        "controller": {"type": scn.controller.type, "pose_source": scn.controller.pose_source,
-                       "heading_source": scn.controller.heading_source, "localisation": scn.controller.localisation},
-        "plan": None, "sim": None,
-        "rrd": str(opts.rrd) if opts.rrd is not None else None,
-        "versions": _versions(),
-    }
+    summary = _summary_head(scn, problem, opts)
     pr = sim = None
     seen: list[tuple[int, float, float, np.ndarray]] = []
     files: list[Path] = []
@@ -143,68 +129,106 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
         if pr.feasible and opts.no_sim and rec is None and opts.export_mjcf is None:
             status = "planned"  # nothing below needs the MuJoCo scene: do not compile it
         elif pr.feasible:
-            from .sim import simulate, start_yaw, world_scene
-            from .sim.scene import WALL_HEIGHT_M
-            from .nav.profile import limits_from, profile
-
-            prof = profile(pr.path_xy_m, limits_from(scn.controller))
-            yaw0 = start_yaw(scn, prof)
-            scene = world_scene(scn, grid, prof.xy_m[0], yaw0)
-            if rec is not None:
-                rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=scn.faults.obstacles)
-            if opts.export_mjcf is not None:
-                opts.export_mjcf.parent.mkdir(parents=True, exist_ok=True)
-                opts.export_mjcf.write_text(scene.to_xml())
-                files.append(opts.export_mjcf)
-            if opts.no_sim:
-                status = "planned"
-            else:
-                sbar = _progress(int(math.ceil(scn.sim.max_time)), "drive", "sim s", opts.quiet)
-                try:
-                    replans: list[PlanResult] = []
-                    sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, scene=scene, viewer=opts.viewer,
-                                   on_progress=lambda t: sbar.update(1), rng=rng,
-                                   replan=replanner(problem, scn.planner, rng, log=replans))
-                finally:
-                    sbar.close()
-                summary["sim"] = sim_section(sim)
-                summary["sim"]["replan_plans"] = [
-                    {"status": q.status, "length_m": round(q.length_m, 4), "generations": q.generations,
-                     "evaluations": q.evaluations, "time_s": round(q.time_s, 4)} for q in replans]
-                status = sim.status
-                if rec is not None and sim.log is not None:
-                    from .sim import sonar_poses
-
-                    rec.log_sim(sim.log, sonar_poses(scene.model))
-                    rec.log_replans(sim.replans)
-                if status == "interrupted":
-                    raise KeyboardInterrupt
+            status, sim = _drive(scn, problem, pr, rng, opts, rec, summary, files)
+            if status == "interrupted":
+                raise KeyboardInterrupt
     except KeyboardInterrupt:
         status = "interrupted"
         if pr is None and seen:
             _interrupted_plan(summary, rec, problem, scn, seen)
     finally:
-        summary["status"] = status
-        summary["wall_time_s"] = round(time.perf_counter() - t_start, 4)
-        pre = problem.timing_s
-        summary["timing"] = {
-            "load_s": round(pre.get("load_s", 0.0), 4), "cspace_s": round(pre.get("cspace_s", 0.0), 4),
-            "plan_s": round(pr.time_s, 4) if pr is not None else None,
-            "sim_s": round(sim.wall_time_s, 4) if sim is not None else None,
-            # from loading the map to this summary; the interpreter's start and imports come before
-            "total_s": round(pre.get("load_s", 0.0) + pre.get("cspace_s", 0.0) + time.perf_counter() - t_start, 4),
-        }
-        if rec is not None:
-            import json
-
-            rec.log_summary(json.dumps(_reproducible(summary), indent=1))
-            rec.close()
-            files.append(opts.rrd) if opts.rrd is not None else None
-        if opts.pictures and pr is not None and len(pr.path_xy_m):
-            files += _pictures(opts.summary, scn, problem, pr, sim)
-        write_json_atomic(opts.summary, summary)
-        files.append(opts.summary)
+        _finish(summary, status, t_start, problem, pr, sim, rec, opts, scn, files)
     return RunOutcome(status, EXIT[status], summary, pr, sim, problem, files)
+
+
+def _summary_head(scn: Scenario, problem: PlanningProblem, opts: RunOptions) -> dict:
+    """The summary before planning: what was asked, on what map."""
+    grid, seed = problem.grid, scn.planner.seed
+    return {
+        "schema": SCHEMA, "scenario": scn.name, "status": "interrupted", "seed": seed,
+        "map": {"width": grid.width, "height": grid.height, "resolution": grid.resolution_m,
+                "origin": [grid.origin_xy_m[0], grid.origin_xy_m[1]], "source": grid.source, **grid.counts(),
+                "cspace_cache": problem.cspace.cache_status},
+        "start": {"cell": np.round(problem.start_cell, 3).tolist(), "world": np.round(problem.start_xy_m, 4).tolist()},
+        "goal": {"cell": np.round(problem.goal_cell, 3).tolist(), "world": np.round(problem.goal_xy_m, 4).tolist()},
+        "robot": {"radius_m": problem.radius_m, "margin_m": scn.robot.margin},
+        "planner": {"preset": scn.planner.preset},
+        "controller": {"type": scn.controller.type, "pose_source": scn.controller.pose_source,
+                       "heading_source": scn.controller.heading_source, "localisation": scn.controller.localisation},
+        "plan": None, "sim": None,
+        "rrd": str(opts.rrd) if opts.rrd is not None else None,
+        "versions": _versions(),
+    }
+
+
+def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.random.Generator, opts: RunOptions, rec,
+           summary: dict, files: list[Path]):
+    """Compile the scene, export it if asked, and drive the plan (unless ``--no-sim``):
+    ``(status, sim result or None)``; the summary's ``sim`` is filled in."""
+    from .nav.profile import limits_from, profile
+    from .sim import simulate, start_yaw, world_scene
+    from .sim.scene import WALL_HEIGHT_M
+
+    grid = problem.grid
+    sim = None
+
+    prof = profile(pr.path_xy_m, limits_from(scn.controller))
+    yaw0 = start_yaw(scn, prof)
+    scene = world_scene(scn, grid, prof.xy_m[0], yaw0)
+    if rec is not None:
+        rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=scn.faults.obstacles)
+    if opts.export_mjcf is not None:
+        opts.export_mjcf.parent.mkdir(parents=True, exist_ok=True)
+        opts.export_mjcf.write_text(scene.to_xml())
+        files.append(opts.export_mjcf)
+    if opts.no_sim:
+        status = "planned"
+    else:
+        sbar = _progress(int(math.ceil(scn.sim.max_time)), "drive", "sim s", opts.quiet)
+        try:
+            replans: list[PlanResult] = []
+            sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, scene=scene, viewer=opts.viewer,
+                           on_progress=lambda t: sbar.update(1), rng=rng,
+                           replan=replanner(problem, scn.planner, rng, log=replans))
+        finally:
+            sbar.close()
+        summary["sim"] = sim_section(sim)
+        summary["sim"]["replan_plans"] = [
+            {"status": q.status, "length_m": round(q.length_m, 4), "generations": q.generations,
+             "evaluations": q.evaluations, "time_s": round(q.time_s, 4)} for q in replans]
+        status = sim.status
+        if rec is not None and sim.log is not None:
+            from .sim import sonar_poses
+
+            rec.log_sim(sim.log, sonar_poses(scene.model))
+            rec.log_replans(sim.replans)
+    return status, sim
+
+
+def _finish(summary: dict, status: str, t_start: float, problem: PlanningProblem, pr, sim, rec, opts: RunOptions,
+            scn: Scenario, files: list[Path]) -> None:
+    """Whatever happened: the status and timings into the summary, the recording closed,
+    the pictures and the summary written."""
+    summary["status"] = status
+    summary["wall_time_s"] = round(time.perf_counter() - t_start, 4)
+    pre = problem.timing_s
+    summary["timing"] = {
+        "load_s": round(pre.get("load_s", 0.0), 4), "cspace_s": round(pre.get("cspace_s", 0.0), 4),
+        "plan_s": round(pr.time_s, 4) if pr is not None else None,
+        "sim_s": round(sim.wall_time_s, 4) if sim is not None else None,
+        # from loading the map to this summary; the interpreter's start and imports come before
+        "total_s": round(pre.get("load_s", 0.0) + pre.get("cspace_s", 0.0) + time.perf_counter() - t_start, 4),
+    }
+    if rec is not None:
+        import json
+
+        rec.log_summary(json.dumps(_reproducible(summary), indent=1))
+        rec.close()
+        files.append(opts.rrd) if opts.rrd is not None else None
+    if opts.pictures and pr is not None and len(pr.path_xy_m):
+        files += _pictures(opts.summary, scn, problem, pr, sim)
+    write_json_atomic(opts.summary, summary)
+    files.append(opts.summary)
 
 
 def _interrupted_plan(summary: dict, rec, problem: PlanningProblem, scn: Scenario, seen: list) -> None:

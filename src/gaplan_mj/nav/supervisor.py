@@ -18,7 +18,7 @@ from .control import WHEEL_RADIUS_M, Command, GoalApproach, PathTracker
 from .profile import Limits, profile
 from .estimator import UNMAPPED_WINDOW_S, PoseEstimator
 from .events import Event, event
-from .followers import Follower, make_follower
+from .followers import Follower, RotationShim, make_follower
 from .monitors import OffPath
 
 #: At rest this long at the path's end but outside the goal tolerance, the robot
@@ -88,7 +88,10 @@ class Supervisor:
     # ---------------------------------------------------------------- every step
 
     def command(self, pose, dt_s: float) -> Command:
-        self.cmd = cmd = self.follower.command(pose, dt_s)
+        f = self.follower
+        self.cmd = cmd = f.command(pose, dt_s)
+        if f.__class__ is RotationShim and f.active is False:
+            self.follower = f.inner  # turned: the shim stands aside for good, and costs no call
         if self.docking:
             cmd.v, cmd.w = self.approach.command(pose)
         return cmd
@@ -96,10 +99,9 @@ class Supervisor:
     def gate(self, t_s: float, v_cap_mps: float, w_cap_radps: float) -> tuple[float, float]:
         """The step's (v, w) targets: the command within the caps, or (0, 0) stopping."""
         cmd = self.cmd
-        if not self.stopping:
-            ev = self.off_path.check(t_s, cmd.crosstrack)
-            if ev is not None:
-                self.stop(ev)
+        ct, lim = cmd.crosstrack, self.off_path.limit
+        if not self.stopping and (ct > lim or ct < -lim):  # the monitor's test, inline: every step
+            self.stop(self.off_path.check(t_s, ct))
         if self.stopping:
             return 0.0, 0.0
         return min(cmd.v, v_cap_mps), max(-w_cap_radps, min(w_cap_radps, cmd.w))

@@ -121,23 +121,7 @@ class PathFitness:
             cy = ctrl[idx, :, 1].T.astype(np.float32)
             x, y = B @ cx, B @ cy
             seg = np.hypot(dB @ cx, dB @ cy)
-            if self._lat is not None:
-                flat = (y + np.float32(0.5)).astype(np.int32)
-                flat *= np.int32(row)
-                flat += (x + np.float32(0.5)).astype(np.int32)
-                clr = field[flat]
-                # readings within the field's error of the radius are made exact
-                amb = np.abs(clr - r_coll) < np.float32(self.cs.dense_error_m)
-                if self.refine and amb.any():
-                    ii = np.nonzero(amb)
-                    world = np.column_stack([x[ii], y[ii]]).astype(np.float64) * unit + origin
-                    clr = clr.copy()
-                    clr[ii] = self.cs.clearance_near(world).astype(np.float32)
-            elif extra:
-                clr = self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape).astype(np.float32)
-            else:  # sparse, hot path: the band grid answers most samples without the tree
-                hit = self.cs.collides(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
-                clr = np.where(hit, np.float32(0.0), np.float32(np.inf))
+            clr = self._clearance(x, y, unit, r_coll, extra)
             length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
             if self.objective == "time":
                 # curvature from differences of float32 samples would be noise: float64
@@ -163,6 +147,30 @@ class PathFitness:
         cost = length if self.objective == "length" else t_min
         F = cost + self.alpha * hits + penalty
         return {"fitness": F, "length": length, "time": t_min, "hits": hits, "min_clearance": min_clr}
+
+    def _clearance(self, x: np.ndarray, y: np.ndarray, unit: float, r_coll: np.float32, extra: bool) -> np.ndarray:
+        """Clearance [m] (float32) of samples ``x, y (M, k)``, in lattice units with the
+        dense C-space (one gather), in metres with the sparse one; where only collisions
+        matter (``extra`` false, sparse), 0 or inf."""
+        if self._lat is not None:
+            field, origin, _, row = self._lat
+            flat = (y + np.float32(0.5)).astype(np.int32)
+            flat *= np.int32(row)
+            flat += (x + np.float32(0.5)).astype(np.int32)
+            clr = field[flat]
+            # readings within the field's error of the radius are made exact
+            amb = np.abs(clr - r_coll) < np.float32(self.cs.dense_error_m)
+            if self.refine and amb.any():
+                ii = np.nonzero(amb)
+                world = np.column_stack([x[ii], y[ii]]).astype(np.float64) * unit + origin
+                clr = clr.copy()
+                clr[ii] = self.cs.clearance_near(world).astype(np.float32)
+            return clr
+        if extra:
+            return self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape).astype(np.float32)
+        # sparse, hot path: the band grid answers most samples without the tree
+        hit = self.cs.collides(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape)
+        return np.where(hit, np.float32(0.0), np.float32(np.inf))
 
     def __call__(self, genes: np.ndarray) -> np.ndarray:
         self.n_evals += len(genes)

@@ -110,20 +110,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
         # the taut individual belongs to its own genome size (not to a grown one)
         seeded = taut if taut is not None and taut[0].n == n else None
         fit = seeded[0] if seeded is not None else PathFitness(problem, n, cfg)
-        if routes is not None:
-            n_routed = max(1, int(round(cfg.route_fraction * cfg.population)))
-            first = [seeded[1]] if seeded is not None else []
-            Xr = seeding.routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng, first)
-            budget = max(cfg.population - n_routed, 0) * 4
-            X0, F0 = Xr, fit(Xr)
-            if cfg.population - n_routed > 0:  # the rest random, already evaluated there
-                Xq, Fq, _ = seeding.random_init(fit, cfg.population - n_routed, budget, rng)
-                X0, F0 = np.vstack([Xr, Xq]), np.concatenate([F0, Fq])
-            tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)"
-                         + (f" and the taut route ({seeded[2].length_m:.2f} m)" if seeded is not None else ""))
-        else:
-            X0, F0, _ = seeding.random_init(fit, cfg.population, cfg.init_budget, rng)
-            tried.append(f"{n} waypoints, random feasible initialisation ({cfg.init_budget} evaluations budget)")
+        X0, F0 = _initial_population(fit, routes, seeded, cfg, rng, tried)
         remaining = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
         gcfg = ga_config(cfg, h, remaining)
 
@@ -153,6 +140,33 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             routes = seeding.find_routes(problem, rng)
             if routes is not None:
                 n = max(n, seeding.waypoints_for(routes.corners, cfg))
+    return _result(cfg, h, best, gens_total, evals_total, hist_all, pop_log, routes, tried, t0)
+
+
+def _initial_population(fit: PathFitness, routes, seeded, cfg: PlannerConfig, rng: np.random.Generator,
+                        tried: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The first population ``(n_pop, 2n)`` and its fitness: the routes' share (the
+    taut individual first), the rest random; or all random without routes."""
+    n = fit.n
+    if routes is None:
+        X0, F0, _ = seeding.random_init(fit, cfg.population, cfg.init_budget, rng)
+        tried.append(f"{n} waypoints, random feasible initialisation ({cfg.init_budget} evaluations budget)")
+        return X0, F0
+    n_routed = max(1, int(round(cfg.route_fraction * cfg.population)))
+    first = [seeded[1]] if seeded is not None else []
+    Xr = seeding.routes_init(fit, routes, n_routed, cfg.route_jitter_m, rng, first)
+    budget = max(cfg.population - n_routed, 0) * 4
+    X0, F0 = Xr, fit(Xr)
+    if cfg.population - n_routed > 0:  # the rest random, already evaluated there
+        Xq, Fq, _ = seeding.random_init(fit, cfg.population - n_routed, budget, rng)
+        X0, F0 = np.vstack([Xr, Xq]), np.concatenate([F0, Fq])
+    tried.append(f"{n} waypoints from {len(routes.polylines)} free-space routes (+{routes.inflation_m:.3f} m clearance)"
+                 + (f" and the taut route ({seeded[2].length_m:.2f} m)" if seeded is not None else ""))
+    return X0, F0
+
+
+def _result(cfg: PlannerConfig, h: float, best, gens_total: int, evals_total: int, hist_all: dict, pop_log: list,
+            routes, tried: list[str], t0: float) -> PlanResult:
     fit, x, ok, res = best
     t = fit.terms(x[None], density=4)
     # hand on the samples at the validated 4x density: the chords the controller follows
@@ -175,6 +189,7 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
         objective=cfg.objective, min_time_s=prof.min_time_s, max_curvature_per_m=float(np.abs(prof.kappa).max()),
         tight_bends=trajectory.tight_bends(prof),
     )
+
 
 
 def _empty(problem: PlanningProblem, cfg: PlannerConfig, status: str, msg: str, t0: float) -> PlanResult:

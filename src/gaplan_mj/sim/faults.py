@@ -54,6 +54,8 @@ class FaultSchedule:
         self._kidnap_step = int(round(f.kidnap.time_s / dt_s)) if f.kidnap is not None else -1
         self._push_force = (f.push.impulse_Ns[0] / dt_s, f.push.impulse_Ns[1] / dt_s) if f.push is not None else (0.0, 0.0)
         self._sigma = f.sonar_noise_m
+        #: The steps at which something happens: the loop asks only then.
+        self.steps = frozenset(k for k in (self._push_step, self._kidnap_step) if k >= 0)
 
     def before_step(self, step: int, t_s: float, plant: Plant) -> list[Event]:
         out = []

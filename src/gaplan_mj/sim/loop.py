@@ -42,11 +42,8 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     """Run the closed loop until the goal is reached (and the robot nearly still) or
     ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second.
 
-    Faults (``scenario.faults``) act in the simulated world or sensors, never in the
-    controller's belief; ``rng`` draws them (the run's generator, after planning). The
-    controller steers by the odometry, corrected against the map by the sonar EKF
-    (``controller.localisation: sonar``) at the sensor rate. The sonar guard caps the
-    speed so the robot can stop before what its front sonars see.
+    Faults (``scenario.faults``) act in the world or the sensors, never in the robot's
+    belief; ``rng`` draws them (the run's generator, after planning).
 
     If the robot believes it is more than ``controller.replan_distance`` off the path
     (or the guard holds it up) it stops — ramping down, never driving on — and
@@ -75,40 +72,44 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     every = max(1, int(round(1.0 / (s.log_hz * dt))))
     log = TickLog(n_max // every + 2)
     v_cap = w_cap = math.inf
+    on_replan = guard.reset if guard is not None else _nothing
+    fault_steps = faults.steps
     if viewer:
         plant.open_viewer()
     t0, step, next_progress = time.perf_counter(), 0, 1.0
     try:
         for step in range(n_max):
             t = step * dt
-            phl, phr, wl, wr = plant.wheels()
-            true = plant.true_pose()
-            pose = est.on_step(phl, phr, plant.yaw_rate() * dt, true)
+            phl, phr, wl, wr, yaw_rate, tx, ty, tth = plant.read()
+            true = (tx, ty, tth)
+            pose = est.on_step(phl, phr, yaw_rate * dt, true)
             cmd = sup.command(pose, dt)
             plant.actuate(*drive(*sup.gate(t, v_cap, w_cap), wl, wr, est.drive_scales, dt))
-            ct_true = sup.truth.locate(true[0], true[1])[1]
+            ct_true = sup.truth.locate(tx, ty)[1]
             track.add(ct_true)
             tick = step % every == 0
             if tick:
                 plant.sensing(True)
-            for ev in faults.before_step(step, t, plant):
-                sup.note(ev)
+            if step in fault_steps:
+                for ev in faults.before_step(step, t, plant):
+                    sup.note(ev)
             plant.step()
-            faults.after_step(step, plant)
+            if step in fault_steps:
+                faults.after_step(step, plant)
             if tick:
                 plant.sensing(False)
                 sonar = faults.sonar(plant.sonar(), plant.sonar_range_m)
                 v_cap, w_cap = _sweep(t, every * dt, sonar, est, slip, guard, sup, drive.v)
-                log.row(t, true, est.odom.pose, est.pose, sup.follower.reference_xy(), drive.targets, (wl, wr), (phl, phr),
+                log.row(t, true, est.odom.pose, est.pose, sup.follower.reference_xy(), (drive.target_l, drive.target_r), (wl, wr), (phl, phr),
                         sonar, ct_true, cmd.heading_err, drive.v, drive.w, plant.gyro_logged())
                 plant.sync_viewer()
             if plant.touching_walls():
-                sup.note(hits.touch(t, true[0], true[1]))
+                sup.note(hits.touch(t, tx, ty))
             if t >= next_progress:
                 next_progress += 1.0
                 if on_progress is not None:
                     on_progress(t)
-            if not sup.settle(t, dt, wl, wr, est, slip.speed, guard.reset if guard is not None else _nothing):
+            if not sup.settle(t, dt, wl, wr, est, slip.speed, on_replan):
                 break
     except KeyboardInterrupt:
         sup.status = "interrupted"

@@ -60,10 +60,19 @@ class Plant:
         self.sonar_range_m = float(m.sensor_cutoff[m.sensor(SONAR_NAMES[0]).id]) or 5.0
         self.sonar_mounts = sonar_poses(m)
         self.torque_limit_Nm = float(m.actuator_ctrlrange[0, 1])
+        self._step, self._m, self._d = mujoco.mj_step, m, d
         self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
         self._view = None
 
     # ---------------------------------------------------------------- the robot's view
+
+    def read(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """One step's readings in one call (the loop's hot path): wheel angles [rad] and
+        speeds [rad/s], the gyro's z rate [rad/s], and the true pose ``x, y`` [m],
+        ``theta`` [rad] (the simulator's, for judging only)."""
+        q, v = self._qpos, self._qvel
+        return (float(q[self._ql]), float(q[self._qr]), float(v[self._vl]), float(v[self._vr]), float(v[5]),
+                float(q[0]), float(q[1]), yaw_of(q[3:7]))
 
     def wheels(self) -> tuple[float, float, float, float]:
         """Wheel angles [rad] and speeds [rad/s]: ``(phi_l, phi_r, w_l, w_r)``."""
@@ -86,7 +95,7 @@ class Plant:
             self.model.opt.disableflags |= self._sensor_off
 
     def step(self) -> None:
-        mujoco.mj_step(self.model, self.data)
+        self._step(self._m, self._d)
 
     def sonar(self) -> np.ndarray:
         """``(8,)`` ranges [m] of the last sensing step; -1 where nothing within range."""
@@ -104,10 +113,14 @@ class Plant:
         return float(q[0]), float(q[1]), yaw_of(q[3:7])
 
     def touching_walls(self) -> bool:
+        """Whether any contact involves a wall geom (checked every step). Plain Python
+        over the few contacts: numpy's comparisons on a (3, 2) array cost 9 us a step."""
         d = self.data
         if d.ncon and self._g_hi > self._g_lo:
-            gg = d.contact.geom
-            return bool(((gg >= self._g_lo) & (gg < self._g_hi)).any())
+            lo, hi = self._g_lo, self._g_hi
+            for g1, g2 in d.contact.geom.tolist():
+                if lo <= g1 < hi or lo <= g2 < hi:
+                    return True
         return False
 
     def push(self, force_xy_N: tuple[float, float]) -> None:

@@ -92,6 +92,33 @@ def _mutate(X, gen: int, cfg: GAConfig, xl, xu, rng):
     raise ValueError(f"mutation {cfg.mutation!r}")
 
 
+def _offspring(X: np.ndarray, F: np.ndarray, n_parents: int, n_child: int, gen: int, cfg: GAConfig, xl: np.ndarray,
+               xu: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One generation's children ``(n_child, n_var)``: selection, crossover of
+    consecutive parents, mutation."""
+    P = X[_select(F, n_parents, cfg, rng)]
+    C1, C2 = _cross(P[0::2], P[1::2], cfg, xl, xu, rng)
+    C = np.empty_like(P)
+    C[0::2], C[1::2] = C1, C2
+    return _mutate(C[:n_child], gen, cfg, xl, xu, rng)
+
+
+def _stop(gen: int, t0: float, deadline: float | None, cfg: GAConfig, best_so_far: list[float], f_best: float) -> str | None:
+    """Why the run stops after generation ``gen``, or None to go on."""
+    if gen >= cfg.max_generations:
+        return "max_generations"
+    now = time.perf_counter()
+    if cfg.time_budget_s is not None and now - t0 >= cfg.time_budget_s:
+        return "time_budget"
+    if deadline is not None and now >= deadline:
+        return "time_budget"
+    if gen >= cfg.min_generations and gen >= cfg.stall_generations:
+        past = best_so_far[-1 - cfg.stall_generations]
+        if past - f_best <= cfg.tolerance * max(abs(f_best), 1e-12):
+            return "converged"
+    return None
+
+
 def run_ga(
     evaluate: Evaluate,
     X0: np.ndarray,
@@ -137,12 +164,7 @@ def run_ga(
     stop = "max_generations"
     while gen < cfg.max_generations:
         gen += 1
-        idx = _select(F, n_parents, cfg, rng)
-        P = X[idx]
-        C1, C2 = _cross(P[0::2], P[1::2], cfg, xl, xu, rng)
-        C = np.empty_like(P)
-        C[0::2], C[1::2] = C1, C2
-        C = _mutate(C[:n_child], gen, cfg, xl, xu, rng)
+        C = _offspring(X, F, n_parents, n_child, gen, cfg, xl, xu, rng)
         FC = np.asarray(evaluate(C), float)
         evals += len(C)
         if n_elite:
@@ -157,21 +179,10 @@ def run_ga(
         record()
         if on_generation:
             on_generation(gen, X, F)
-        if gen >= cfg.max_generations:
-            stop = "max_generations"
+        why = _stop(gen, t0, deadline, cfg, hist["best_so_far"], f_best)
+        if why is not None:
+            stop = why
             break
-        now = time.perf_counter()
-        if cfg.time_budget_s is not None and now - t0 >= cfg.time_budget_s:
-            stop = "time_budget"
-            break
-        if deadline is not None and now >= deadline:
-            stop = "time_budget"
-            break
-        if gen >= cfg.min_generations and gen >= cfg.stall_generations:
-            past = hist["best_so_far"][-1 - cfg.stall_generations]
-            if past - f_best <= cfg.tolerance * max(abs(f_best), 1e-12):
-                stop = "converged"
-                break
     return GAResult(
         x_best=x_best, f_best=f_best, X=X, F=F, generations=gen, evaluations=evals,
         stop_reason=stop, time_s=time.perf_counter() - t0,
