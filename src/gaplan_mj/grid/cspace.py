@@ -89,7 +89,7 @@ class CSpace:
         max_memory_mb: Refuse (with a `ConfigError`) to build a representation whose
             estimated size is larger than this.
         cache_dir: Read the built arrays from, and write them to, this on-disk cache
-            (`gaplan_mj.cspace_cache`); None builds without it. `cache_status` then says
+            (`gaplan_mj.grid.cache`); None builds without it. `cache_status` then says
             ``hit``, ``miss`` or ``off``.
     """
 

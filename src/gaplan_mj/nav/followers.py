@@ -3,7 +3,7 @@ the pose and the time step, a time scale others can lower (the slip monitor), wh
 the path is done, and the reference point being chased (for the log).
 
 * ``pid`` — the crosstrack/heading PID chasing a ghost on the speed profile
-  (`gaplan_mj.control.PIDController`);
+  (`gaplan_mj.nav.control.PIDController`);
 * ``p_leader`` — the report's leader-follower P law (Table 4);
 * ``rpp`` — Regulated Pure Pursuit (Nav2's RPP): a lookahead scaled with speed, the
   speed regulated by curvature, by the nearness of walls and on the approach to the end;

@@ -35,7 +35,7 @@ TIME_FLOOR_MPS = 0.01
 class PathFitness:
     """Eq. 2 for a whole population at once; with ``objective: time``, the path length
     is replaced by its minimum traversal time [s] under the controller's limits
-    (`trajectory.min_time_batch`, the ghost's forward-backward profile).
+    (`gaplan_mj.nav.profile.min_time_batch`, the ghost's forward-backward profile).
 
     Args:
         problem: The planning problem (C-space, start, goal).

@@ -5,7 +5,7 @@ routes, and the taut route.
 * `find_routes` — string-pulled lattice routes: the shortest, and detours through random
   via nodes, so that the population starts in several homotopy classes.
 * `taut_route` — the shortest route's class made taut: the exact shortest path of the
-  disc near it (`gaplan_mj.tangent` in a corridor round the route): straight tangents
+  disc near it (`gaplan_mj.planner.tangent` in a corridor round the route): straight tangents
   and arcs of radius ``radius`` round the corners, so it is length-optimal in that class
   and has no corner tighter than the robot's own radius.
 * `fit_controls` — a route encoded as control points by least squares, with the points
