@@ -180,3 +180,55 @@ def test_of_three_readings_the_one_that_disagrees_is_dropped():
     assert ekf.update(z) == 2
     assert ekf.rejected == 1
     assert np.hypot(ekf.pose[0] - pose[0], ekf.pose[1] - pose[1]) < 0.01 and abs(ekf.pose[2]) < 0.01
+
+
+def test_one_or_two_echoes_do_not_make_the_filter_lost():
+    """In the open, a sweep with two echoes the map explains cannot say the filter is
+    lost: ten such sweeps failing their gates leave it tracking, with no relocalisation
+    (a move on so few echoes is a guess). Four failing echoes count as lost, as before."""
+    pose = (2.0, 1.0, 0.0)
+    few = SonarEKF(pose, MOUNTS, ROOM, TRACK_M)
+    good = sweep(pose)
+    z = np.full(8, -1.0)
+    z[0], z[5] = good[0] + 0.5, good[5] + 0.5  # both far outside their gates
+    for _ in range(10):
+        assert few.update(z) == 0
+    assert few.lost_ticks == 0 and few.lost_for == 0 and few.relocalisations == 0
+    assert few.pose == pytest.approx(pose)
+    many = SonarEKF(pose, MOUNTS, ROOM, TRACK_M)
+    z4 = np.full(8, -1.0)
+    for i in (0, 2, 3, 5):
+        z4[i] = good[i] + 0.5
+    many.update(z4)
+    assert many.lost_ticks == 1 and many.lost_for == 1
+
+
+def test_relocalisation_does_not_move_on_a_handful_of_echoes():
+    """In a hall with one short wall ahead, only one sonar has an echo. Five sweeps of
+    it (5 rays, under RELOC_MIN_RAYS) fit a whole family of poses as well as the truth
+    0.3 m ahead: with the guard the filter stays put, a little wider; without it, it
+    would jump to one of them."""
+    from gaplan_mj.nav import relocalise as loc
+
+    wall = np.array([[4.0, 1.0, 4.1, 1.6]])
+    est, truth = (2.0, 1.0, 0.0), (2.3, 1.0, 0.0)
+    z = sweep(truth, walls=wall)
+    assert int((z > 0).sum()) == 1
+    assert loc.RELOC_SWEEPS * 1 < loc.RELOC_MIN_RAYS
+
+    def filter_with_sweeps():
+        ekf = SonarEKF(est, MOUNTS, wall, TRACK_M)
+        ekf._sweeps = [(est, z.copy()) for _ in range(loc.RELOC_SWEEPS)]
+        return ekf
+
+    ekf = filter_with_sweeps()
+    p_before = ekf.P[0, 0]
+    assert ekf.relocalise() is False
+    assert ekf.pose == pytest.approx(est) and ekf.relocalisations == 0 and ekf.P[0, 0] > p_before
+    keep = loc.RELOC_MIN_RAYS
+    try:
+        loc.RELOC_MIN_RAYS = 0
+        moved = filter_with_sweeps()
+        assert moved.relocalise() is True and moved.relocalisations == 1
+    finally:
+        loc.RELOC_MIN_RAYS = keep

@@ -29,16 +29,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .raycast import cast_rays
+from .relocalise import RELOC_MIN_RAYS, RELOC_SEEDS, RELOC_SWEEPS, RELOC_TRUNCATE_M, Relocalisation  # noqa: F401 (the filter's API)
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
 GATE_CHI2 = 3.5**2
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
+#: A sweep with fewer readings the map explains than this says nothing about being lost.
+JUDGE_MIN_READINGS = 3
 #: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
 #: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
 JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
-#: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
-RELOC_SWEEPS = 5
 #: Sonar distrust: the moving average's weight, and the reject shares at which a
 #: sonar is left out and taken back (hysteresis).
 REJECT_EMA = 0.05
@@ -47,10 +48,6 @@ DISTRUST_OFF = 0.2
 #: Sonar noise estimate: residuals kept (about 10 sweeps), and its ceiling [m].
 NOISE_WINDOW = 64
 NOISE_CAP_M = 0.12
-#: Coarse candidates refined when relocalising.
-RELOC_SEEDS = 8
-#: A range residual beyond this counts as this much (a robust, truncated square) [m].
-RELOC_TRUNCATE_M = 0.10
 #: Lost this long [s], or wheel scales outside this range, and the estimate is not
 #: to be driven on.
 LOST_FOR_S = 1.0
@@ -72,7 +69,7 @@ class EKFNoise:
     max_incidence_rad: float = math.radians(65.0)
 
 
-class SonarEKF:
+class SonarEKF(Relocalisation):
     """Pose and wheel-scale EKF; predict from encoder (and gyro) increments, correct
     with the eight sonar ranges. Plain numpy on 5 x 5 matrices, 50 times a second.
 
@@ -250,7 +247,12 @@ class SonarEKF:
         self.rejected += n_expect - len(idx)
         self._sweeps.append((self.pose, z.copy()))
         del self._sweeps[:-RELOC_SWEEPS]
-        if n_pass == 0 or n_pass * 2 < n_expect:
+        if n_expect < JUDGE_MIN_READINGS:
+            # in the open, one or two echoes cannot say the filter is lost (nor that it
+            # is not): dead reckoning holds, and what passes its gate is used
+            if len(idx) == 0:
+                return 0
+        elif n_pass == 0 or n_pass * 2 < n_expect:
             self.lost_ticks += 1
             self.lost_for += 1
             if self.lost_ticks >= LOST_TICKS and self.relocalise():
@@ -264,6 +266,19 @@ class SonarEKF:
         Hk = Hp[idx]
         PHt = self.P[:, :3] @ Hk.T  # (5, k)
         S = Hk @ PHt[:3] + np.diag(R[idx])
+        idx, PHt, S = self._joint_gate(idx, nu, Sd, Hp, R, PHt, S)
+        if len(idx) == 0:
+            return 0
+        K = np.linalg.solve(S, PHt.T).T  # S is symmetric
+        self.mu = self.mu + K @ nu[idx]
+        self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
+        P = self.P - K @ PHt.T
+        self.P = 0.5 * (P + P.T)
+        return len(idx)
+
+    def _joint_gate(self, idx, nu, Sd, Hp, R, PHt, S):
+        """The readings ``idx`` that passed their own gates and also agree together,
+        with the update's ``P H'`` and ``S`` for them."""
         # Each reading passed its own gate, but together they must agree too: a few
         # echoes off walls other than the ones expected (a filter widened by a failed
         # relocalisation, sonars on one wall) can each pass and jointly drag the pose
@@ -276,122 +291,8 @@ class SonarEKF:
             self.rejected += len(drop)
             self.used -= len(drop)
             if len(idx) == 0:
-                return 0
+                break
             Hk = Hp[idx]
             PHt = self.P[:, :3] @ Hk.T
             S = Hk @ PHt[:3] + np.diag(R[idx])
-        K = np.linalg.solve(S, PHt.T).T  # S is symmetric
-        self.mu = self.mu + K @ nu[idx]
-        self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
-        P = self.P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)
-        return len(idx)
-
-    def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0) -> np.ndarray:
-        """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
-        now at each of ``poses (C, 3)``: each past sweep is placed by the odometry's
-        motion since it (dead reckoning is right over 0.1 s even when the pose is not)."""
-        cur = self.pose
-        c0, s0 = math.cos(cur[2]), math.sin(cur[2])
-        rel = []
-        for (px, py, pth), _ in self._sweeps:
-            dx, dy = px - cur[0], py - cur[1]
-            rel.append((c0 * dx + s0 * dy, -s0 * dx + c0 * dy, pth - cur[2]))
-        rel = np.asarray(rel)  # (K, 3) past poses in the current robot frame
-        Z = np.stack([z for _, z in self._sweeps])  # (K, 8)
-        cost = np.empty(len(poses))
-        trunc = RELOC_TRUNCATE_M**2
-        boxes = self._boxes_near(cur[0], cur[1])
-        use = self.trusted().astype(float)
-        for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
-            P = poses[a:a + 256]
-            c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
-            bx = P[:, 0:1] + c * rel[None, :, 0] - s * rel[None, :, 1]  # (C, K) past robot poses
-            by = P[:, 1:2] + s * rel[None, :, 0] + c * rel[None, :, 1]
-            bth = P[:, 2:3] + rel[None, :, 2]
-            cb, sb = np.cos(bth)[..., None], np.sin(bth)[..., None]
-            mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
-            ox = bx[..., None] + cb * mx - sb * my  # (C, K, 8)
-            oy = by[..., None] + sb * mx + cb * my
-            r, _ = cast_rays(np.column_stack([ox.ravel(), oy.ravel()]), (bth[..., None] + ma).ravel(), boxes, self.rmax)
-            r = r.reshape(ox.shape)
-            zz = np.broadcast_to(Z[None], r.shape)
-            seen, echo = np.isfinite(r), zz > 0.0
-            rr_ = np.where(seen, r, 0.0)
-            res = np.where(seen & echo, np.minimum((zz - rr_) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
-            if short_weight != 1.0:
-                # an echo nearer than the map's wall, or where the map has none, may be
-                # something the map does not hold; one from beyond a wall cannot be
-                res = res * np.where(echo & (~seen | (zz < rr_)), short_weight, 1.0)
-            cost[a:a + 256] = (res * use).sum(axis=(1, 2))
-        return cost
-
-    def trusted(self) -> np.ndarray:
-        """``(8,)`` the sonars relocalisation matches: all but the distrusted ones (which
-        see what the map does not hold: a box left in the corridor, the floor), unless
-        that would leave fewer than half — a filter that distrusts most of its sonars
-        is lost, not looking at obstacles."""
-        keep = ~self.distrusted
-        return keep if 2 * int(keep.sum()) >= len(keep) else np.ones(len(keep), bool)
-
-    def sweeps_at_rest(self, n: int) -> bool:
-        """Whether the last ``n`` stored sweeps were taken without moving (2 mm, 2 mrad)."""
-        if len(self._sweeps) < n:
-            return False
-        p = np.array([q for q, _ in self._sweeps[-n:]])
-        return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
-
-    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0) -> bool:
-        """Search poses within ``reach`` of the estimate for the one that best explains
-        the last sweeps (a 0.1 m x 0.1 rad grid, then a 0.025 one around its best few);
-        move there if it is much better than where the filter is. Returns whether the
-        filter now knows where it is: it moved, or where it was explains the sweeps.
-        ``relocalisations`` counts the moves. With ``short_weight`` < 1, for a filter
-        that was tracking when it stopped, the pose it has is confirmed if it explains
-        the sweeps with echoes nearer than the map says costing only that share (a
-        robot held up by something the map does not hold sees it in most of its front
-        sonars)."""
-        if len(self._sweeps) < RELOC_SWEEPS:
-            return False
-        here = np.array(self.pose)
-
-        def grid(half_m, half_rad, step):
-            g = np.arange(-round(half_m / step), round(half_m / step) + 1) * step
-            gt = np.arange(-round(half_rad / step), round(half_rad / step) + 1) * step
-            DX, DY, DT = np.meshgrid(g, g, gt, indexing="ij")
-            return np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
-
-        coarse = here + grid(reach_m, reach_rad, 0.1)
-        # at 0.1 m and 0.1 rad the true basin can score worse than a wrong place (its
-        # residuals hit the truncation): refine the best few, then choose
-        seeds = coarse[np.argsort(self.sweep_cost(coarse), kind="stable")[:RELOC_SEEDS]]
-        fine = (seeds[:, None, :] + grid(0.075, 0.075, 0.025)[None]).reshape(-1, 3)
-        best = fine[int(np.argmin(self.sweep_cost(fine)))]
-        c_best, c_here = self.sweep_cost(np.stack([best, here]))
-        self.lost_ticks = 0
-        trusted = self.trusted()
-        n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)
-        good = n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2  # 3 cm a ray, four outliers
-        if short_weight != 1.0 and self.sweep_cost(here[None], short_weight)[0] <= good:
-            # a filter that was tracking, stopped by something the map does not hold:
-            # where it is explains every echo but the nearer ones. The search is not
-            # asked, as it would "explain" the obstacle by a wall somewhere else
-            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
-            return True
-        if c_here <= good and c_best > 0.25 * c_here:
-            # where the filter is already explains the sweeps (it was rejecting them for
-            # its tight gate, e.g. pressed against a wall): it is not lost
-            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
-            return True
-        if c_best > 0.25 * c_here or c_best > good:
-            self.P[0, 0] += 0.05**2  # no better place: widen a little and keep tracking
-            self.P[1, 1] += 0.05**2
-            self.P[2, 2] += 0.05**2
-            return False
-        self.mu[:3] = best
-        self.P[:3, :3] = np.diag([0.03**2, 0.03**2, 0.03**2])
-        self.P[:3, 3:] = 0.0
-        self.P[3:, :3] = 0.0
-        self.relocalisations += 1
-        self._sweeps.clear()
-        return True
+        return idx, PHt, S

@@ -1,0 +1,142 @@
+"""Relocalisation for the sonar EKF: a grid search for the pose that best explains
+the last few sweeps, each placed by the odometry's motion since it. A mixin of
+`gaplan_mj.nav.localisation.SonarEKF`, which holds the sweeps, the pose and the
+covariance it reads and sets."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .raycast import cast_rays
+
+#: Relocalisation moves the pose only on at least this many echoes in its sweeps.
+RELOC_MIN_RAYS = 12
+#: Coarse candidates refined when relocalising.
+RELOC_SEEDS = 8
+#: A range residual beyond this counts as this much (a robust, truncated square) [m].
+RELOC_TRUNCATE_M = 0.10
+#: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
+RELOC_SWEEPS = 5
+
+
+class Relocalisation:
+    """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
+    ``relocalisations``, ``lost_ticks``, ``_sweeps`` and ``_boxes_near``."""
+
+    def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0) -> np.ndarray:
+        """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
+        now at each of ``poses (C, 3)``: each past sweep is placed by the odometry's
+        motion since it (dead reckoning is right over 0.1 s even when the pose is not)."""
+        cur = self.pose
+        c0, s0 = math.cos(cur[2]), math.sin(cur[2])
+        rel = []
+        for (px, py, pth), _ in self._sweeps:
+            dx, dy = px - cur[0], py - cur[1]
+            rel.append((c0 * dx + s0 * dy, -s0 * dx + c0 * dy, pth - cur[2]))
+        rel = np.asarray(rel)  # (K, 3) past poses in the current robot frame
+        Z = np.stack([z for _, z in self._sweeps])  # (K, 8)
+        cost = np.empty(len(poses))
+        trunc = RELOC_TRUNCATE_M**2
+        boxes = self._boxes_near(cur[0], cur[1])
+        use = self.trusted().astype(float)
+        for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
+            P = poses[a:a + 256]
+            c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
+            bx = P[:, 0:1] + c * rel[None, :, 0] - s * rel[None, :, 1]  # (C, K) past robot poses
+            by = P[:, 1:2] + s * rel[None, :, 0] + c * rel[None, :, 1]
+            bth = P[:, 2:3] + rel[None, :, 2]
+            cb, sb = np.cos(bth)[..., None], np.sin(bth)[..., None]
+            mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
+            ox = bx[..., None] + cb * mx - sb * my  # (C, K, 8)
+            oy = by[..., None] + sb * mx + cb * my
+            r, _ = cast_rays(np.column_stack([ox.ravel(), oy.ravel()]), (bth[..., None] + ma).ravel(), boxes, self.rmax)
+            r = r.reshape(ox.shape)
+            zz = np.broadcast_to(Z[None], r.shape)
+            seen, echo = np.isfinite(r), zz > 0.0
+            rr_ = np.where(seen, r, 0.0)
+            res = np.where(seen & echo, np.minimum((zz - rr_) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
+            if short_weight != 1.0:
+                # an echo nearer than the map's wall, or where the map has none, may be
+                # something the map does not hold; one from beyond a wall cannot be
+                res = res * np.where(echo & (~seen | (zz < rr_)), short_weight, 1.0)
+            cost[a:a + 256] = (res * use).sum(axis=(1, 2))
+        return cost
+
+    def trusted(self) -> np.ndarray:
+        """``(8,)`` the sonars relocalisation matches: all but the distrusted ones (which
+        see what the map does not hold: a box left in the corridor, the floor), unless
+        that would leave fewer than half — a filter that distrusts most of its sonars
+        is lost, not looking at obstacles."""
+        keep = ~self.distrusted
+        return keep if 2 * int(keep.sum()) >= len(keep) else np.ones(len(keep), bool)
+
+    def sweeps_at_rest(self, n: int) -> bool:
+        """Whether the last ``n`` stored sweeps were taken without moving (2 mm, 2 mrad)."""
+        if len(self._sweeps) < n:
+            return False
+        p = np.array([q for q, _ in self._sweeps[-n:]])
+        return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
+
+    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0) -> bool:
+        """Search poses within ``reach`` of the estimate for the one that best explains
+        the last sweeps (a 0.1 m x 0.1 rad grid, then a 0.025 one around its best few);
+        move there if it is much better than where the filter is. Returns whether the
+        filter now knows where it is: it moved, or where it was explains the sweeps.
+        ``relocalisations`` counts the moves. With ``short_weight`` < 1, for a filter
+        that was tracking when it stopped, the pose it has is confirmed if it explains
+        the sweeps with echoes nearer than the map says costing only that share (a
+        robot held up by something the map does not hold sees it in most of its front
+        sonars)."""
+        if len(self._sweeps) < RELOC_SWEEPS:
+            return False
+        here = np.array(self.pose)
+
+        def grid(half_m, half_rad, step):
+            g = np.arange(-round(half_m / step), round(half_m / step) + 1) * step
+            gt = np.arange(-round(half_rad / step), round(half_rad / step) + 1) * step
+            DX, DY, DT = np.meshgrid(g, g, gt, indexing="ij")
+            return np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
+
+        coarse = here + grid(reach_m, reach_rad, 0.1)
+        # at 0.1 m and 0.1 rad the true basin can score worse than a wrong place (its
+        # residuals hit the truncation): refine the best few, then choose
+        seeds = coarse[np.argsort(self.sweep_cost(coarse), kind="stable")[:RELOC_SEEDS]]
+        fine = (seeds[:, None, :] + grid(0.075, 0.075, 0.025)[None]).reshape(-1, 3)
+        best = fine[int(np.argmin(self.sweep_cost(fine)))]
+        c_best, c_here = self.sweep_cost(np.stack([best, here]))
+        self.lost_ticks = 0
+        trusted = self.trusted()
+        n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)
+        good = n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2  # 3 cm a ray, four outliers
+        if short_weight != 1.0 and self.sweep_cost(here[None], short_weight)[0] <= good:
+            # a filter that was tracking, stopped by something the map does not hold:
+            # where it is explains every echo but the nearer ones. The search is not
+            # asked, as it would "explain" the obstacle by a wall somewhere else
+            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+            return True
+        if c_here <= good and c_best > 0.25 * c_here:
+            # where the filter is already explains the sweeps (it was rejecting them for
+            # its tight gate, e.g. pressed against a wall): it is not lost
+            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+            return True
+        if c_best > 0.25 * c_here or c_best > good:
+            self.P[0, 0] += 0.05**2  # no better place: widen a little and keep tracking
+            self.P[1, 1] += 0.05**2
+            self.P[2, 2] += 0.05**2
+            return False
+        if n_rays < RELOC_MIN_RAYS:
+            # a handful of echoes fits many places equally (an open hall, one wall in
+            # range): no move on so few, keep tracking a little wider
+            self.P[0, 0] += 0.05**2
+            self.P[1, 1] += 0.05**2
+            self.P[2, 2] += 0.05**2
+            return False
+        self.mu[:3] = best
+        self.P[:3, :3] = np.diag([0.03**2, 0.03**2, 0.03**2])
+        self.P[:3, 3:] = 0.0
+        self.P[3:, :3] = 0.0
+        self.relocalisations += 1
+        self._sweeps.clear()
+        return True
