@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .raycast import cast_rays
-from .relocalise import RELOC_MIN_RAYS, RELOC_SEEDS, RELOC_SWEEPS, RELOC_TRUNCATE_M, Relocalisation  # noqa: F401 (the filter's API)
+from .relocalise import RELOC_SWEEPS, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
 GATE_CHI2 = 3.5**2

@@ -99,9 +99,10 @@ class Supervisor:
     def gate(self, t_s: float, v_cap_mps: float, w_cap_radps: float) -> tuple[float, float]:
         """The step's (v, w) targets: the command within the caps, or (0, 0) stopping."""
         cmd = self.cmd
-        ct, lim = cmd.crosstrack, self.off_path.limit
-        if not self.stopping and (ct > lim or ct < -lim):  # the monitor's test, inline: every step
-            self.stop(self.off_path.check(t_s, ct))
+        if not self.stopping:
+            ev = self.off_path.check(t_s, cmd.crosstrack)
+            if ev is not None:
+                self.stop(ev)
         if self.stopping:
             return 0.0, 0.0
         return min(cmd.v, v_cap_mps), max(-w_cap_radps, min(w_cap_radps, cmd.w))

@@ -19,7 +19,7 @@ from ..nav.supervisor import Supervisor
 from ..nav.drive import DriveBase
 from ..nav.profile import PathProfile, limits_from, profile
 from .faults import FaultSchedule, world_scene
-from .log import Collisions, Crosstrack, SimResult, TickLog
+from .log import COLLISIONS_LISTED, Collisions, Crosstrack, SimResult, TickLog
 from .plant import Plant
 from .scene import Scene
 
@@ -170,7 +170,7 @@ def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, tra
     if status == "reached" and final > tolerance_m:
         status = "not_reached"
         sup.note(event("false_goal", sim_t, distance_m=final))
-    if hits.count > 10:
+    if hits.count > COLLISIONS_LISTED:
         sup.note(event("collisions_total", sim_t, count=hits.count))
     if hits.count and status != "interrupted":
         status = "collision"

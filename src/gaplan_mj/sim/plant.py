@@ -60,7 +60,6 @@ class Plant:
         self.sonar_range_m = float(m.sensor_cutoff[m.sensor(SONAR_NAMES[0]).id]) or 5.0
         self.sonar_mounts = sonar_poses(m)
         self.torque_limit_Nm = float(m.actuator_ctrlrange[0, 1])
-        self._step, self._m, self._d = mujoco.mj_step, m, d
         self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
         self._view = None
 
@@ -74,15 +73,6 @@ class Plant:
         return (float(q[self._ql]), float(q[self._qr]), float(v[self._vl]), float(v[self._vr]), float(v[5]),
                 float(q[0]), float(q[1]), yaw_of(q[3:7]))
 
-    def wheels(self) -> tuple[float, float, float, float]:
-        """Wheel angles [rad] and speeds [rad/s]: ``(phi_l, phi_r, w_l, w_r)``."""
-        q, v = self._qpos, self._qvel
-        return float(q[self._ql]), float(q[self._qr]), float(v[self._vl]), float(v[self._vr])
-
-    def yaw_rate(self) -> float:
-        """The gyro's z rate [rad/s] (the IMU site is aligned with the body)."""
-        return float(self._qvel[5])
-
     def actuate(self, torque_l_Nm: float, torque_r_Nm: float) -> None:
         self._ctrl[0] = torque_l_Nm
         self._ctrl[1] = torque_r_Nm
@@ -95,7 +85,7 @@ class Plant:
             self.model.opt.disableflags |= self._sensor_off
 
     def step(self) -> None:
-        self._step(self._m, self._d)
+        mujoco.mj_step(self.model, self.data)
 
     def sonar(self) -> np.ndarray:
         """``(8,)`` ranges [m] of the last sensing step; -1 where nothing within range."""
