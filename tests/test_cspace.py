@@ -101,3 +101,21 @@ def test_sparse_band_spares_most_queries_in_open_space():
     occ[:, 100] = 100  # one wall: everything farther than R + half a cell diagonal is surely free
     cs = CSpace(OccupancyGrid(occ, 0.05), 0.21, "sparse")
     assert (cs._band == 0).mean() > 0.8
+
+
+def test_exact_field_is_scipys_transform_bit_for_bit():
+    """The C-space's distance field (seung-lab's edt, rooted in float64 a block of rows at
+    a time) is scipy's exact EDT scaled and rounded once to float32, on a map with
+    walls, specks and the blocked border."""
+    from scipy import ndimage
+
+    from gaplan_mj.grid.cspace import exact_field_m
+
+    rng = np.random.default_rng(3)
+    free = rng.random((301, 517)) > 0.02
+    free[100:104, 50:400] = False
+    free[0, :] = False
+    ref = (ndimage.distance_transform_edt(free) * 0.0125).astype(np.float32)
+    got = exact_field_m(free, 0.0125, block_nodes=20_000)  # 38 rows a block, the last one short
+    assert got.dtype == np.float32 and got.shape == free.shape
+    assert np.array_equal(got, ref)

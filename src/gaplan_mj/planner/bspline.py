@@ -166,14 +166,21 @@ def span_basis_csr(n_ctrl: int, degree: int, per_span: tuple[int, ...], dtype=np
     span with the same local knots and count."""
     from scipy.sparse import csr_matrix
 
+    data, span, k = _span_rows(n_ctrl, degree, per_span)
+    cols = (span[:, None] + np.arange(k + 1)).ravel()
+    M = len(span)
+    return csr_matrix((data.astype(dtype).ravel(), cols, np.arange(M + 1) * (k + 1)), shape=(M, n_ctrl))
+
+
+def _span_rows(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, int]:
+    """The rows of `span_basis_csr`: values ``(M, k + 1)``, each row's span ``(M,)``
+    (its first nonzero column) and the effective degree ``k``."""
     k = effective_degree(n_ctrl, degree)
     last = len(per_span) - 1
     local = _local_knots(n_ctrl, k)
     blocks = [_local_block(local[j], k, int(n), j == last) for j, n in enumerate(per_span)]
-    data = np.concatenate([b.ravel() for b in blocks]).astype(dtype)
-    cols = np.concatenate([np.broadcast_to(np.arange(j, j + k + 1), b.shape).ravel() for j, b in enumerate(blocks)])
-    M = sum(b.shape[0] for b in blocks)
-    return csr_matrix((data, cols, np.arange(M + 1) * (k + 1)), shape=(M, n_ctrl))
+    span = np.repeat(np.arange(len(blocks)), [b.shape[0] for b in blocks])
+    return np.concatenate(blocks), span, k
 
 
 def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarray:
@@ -186,8 +193,26 @@ def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarra
 def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
     """`span_basis_csr` and its row differences as float32 CSR, cached (the GA's hot
     path): ``diff(B @ C) == diff(B) @ C``, so step vectors come from a product, not a pass."""
-    B = span_basis_csr(n_ctrl, degree, per_span, np.float32)
-    dB = (B[1:] - B[:-1]).tocsr()
+    from scipy.sparse import csr_matrix
+
+    data, span, k = _span_rows(n_ctrl, degree, per_span)
+    data = data.astype(np.float32)
+    M = len(span)
+    cols = (span[:, None] + np.arange(k + 1)).ravel()
+    B = csr_matrix((data.ravel(), cols, np.arange(M + 1) * (k + 1)), shape=(M, n_ctrl))
+    # Row i of diff(B) lives on columns span[i] .. span[i] + k + 1 (the next row is on the
+    # same span or the one after): a band of k + 2, built directly rather than by
+    # subtracting two sparse slices (a third of the GA's time on long routes).
+    shift = span[1:] - span[:-1]
+    band = np.zeros((M - 1, k + 2), np.float32)
+    rows = np.arange(M - 1)
+    band[:, : k + 1] -= data[:-1]
+    for c in range(k + 1):  # one column of the next row at a time: no index repeats
+        band[rows, shift + c] += data[1:, c]
+    dcols = (span[:-1, None] + np.arange(k + 2)).ravel()
+    keep = dcols < n_ctrl  # the band's last column is past the end on the last span
+    indptr = np.concatenate([[0], np.cumsum(keep.reshape(M - 1, k + 2).sum(axis=1))])
+    dB = csr_matrix((band.ravel()[keep], dcols[keep], indptr), shape=(M - 1, n_ctrl))
     return B, dB
 
 
