@@ -55,7 +55,8 @@
       <freejoint name="root"/>
       <!-- 3.3 kg chassis (3.6 kg with wheels); centre of mass 3 cm behind the axle, over the caster side -->
       <inertial pos="-0.03 0 0.02" mass="3.3" diaginertia="0.0240 0.0327 0.0512"/>
-      <geom name="body_collision" class="collision" type="mesh" mesh="body_octagon"/>
+      <!-- collision bits: 1 the floor and what rolls on it, 2 the walls and the body (models/README.md) -->
+      <geom name="body_collision" class="collision" type="mesh" mesh="body_octagon" contype="3" conaffinity="3"/>
       <geom name="body_visual" class="visual" type="mesh" mesh="body_octagon" material="body_red"/>
       <geom name="rear_caster" class="skid" size="0.02" pos="-0.13 0 -0.03" material="caster_grey"/>
       <!-- anti-tip skid, 8 mm off the floor: touches only if the robot pitches forward

@@ -149,7 +149,7 @@ def test_exit_1_not_reached_and_0_no_sim(tmp_path):
     assert doc["status"] == "planned" and doc["sim"] is None and doc["seed"] == 4
     import mujoco
 
-    assert mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml")).body("walls").id > 0
+    assert mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml")).geom("wall_0").id >= 0
 
 
 def test_exit_130_ctrl_c_leaves_a_valid_recording(tmp_path):

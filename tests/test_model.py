@@ -8,7 +8,7 @@ import pytest
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.planner.problem import load_grid
-from gaplan_mj.sim.scene import build_scene, merge_rectangles, robot_model_path
+from gaplan_mj.sim.scene import WALL_BITS, build_scene, merge_rectangles, robot_model_path
 
 SCENES = {
     "lab": {"file": "maps/lab.yaml"},
@@ -81,7 +81,7 @@ def test_export_opens_as_mjcf(tmp_path):
     path = tmp_path / "scene.xml"
     path.write_text(sc.to_xml())
     m = mujoco.MjModel.from_xml_path(str(path))
-    assert m.ngeom == sc.model.ngeom and m.body("walls").id > 0
+    assert m.ngeom == sc.model.ngeom and m.geom("wall_0").id >= 0
 
 
 def test_unmapped_obstacles_are_walls_the_localisation_does_not_know():
@@ -90,6 +90,22 @@ def test_unmapped_obstacles_are_walls_the_localisation_does_not_know():
     sc = build_scene(grid, np.array([2.5, 5.0]), 0.0, obstacles_xyxy_m=[[5.1, 8.6, 5.5, 9.0]])
     assert np.array_equal(sc.walls_xyxy_m, plain.walls_xyxy_m)  # the map's walls only
     g = sc.model.geom("unmapped_0")
-    assert sc.model.geom_bodyid[g.id] == sc.model.body("walls").id  # touching it is a collision
+    assert sc.model.geom_bodyid[g.id] == 0 and sc.model.geom_contype[g.id] == WALL_BITS  # touching it is a collision
     assert sc.model.geom_pos[g.id][:2].tolist() == pytest.approx([5.3, 8.8])
     assert sc.model.geom_size[g.id][:2].tolist() == pytest.approx([0.2, 0.2])
+
+
+def test_collision_bits_pair_the_body_with_walls_and_floor_and_the_wheels_with_the_floor_only():
+    """MuJoCo's own filter (contype & conaffinity either way) on the compiled scene."""
+    grid = load_grid(load_scenario(SCENARIOS / "s1.yaml"))
+    m = build_scene(grid, np.array([2.5, 5.0]), 0.0).model
+
+    def meet(a, b):
+        ga, gb = m.geom(a).id, m.geom(b).id
+        return bool((m.geom_contype[ga] & m.geom_conaffinity[gb]) or (m.geom_contype[gb] & m.geom_conaffinity[ga]))
+
+    assert meet("body_collision", "wall_0") and meet("body_collision", "floor")
+    for g in ("left_wheel_collision", "right_wheel_collision", "rear_caster", "front_skid"):
+        assert meet(g, "floor") and not meet(g, "wall_0"), g
+    walls = [g for g in range(m.ngeom) if m.geom(g).name.startswith("wall_")]
+    assert set(m.geom_bodyid[walls].tolist()) == {0}  # static, in the world body's tree

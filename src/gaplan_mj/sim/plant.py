@@ -16,7 +16,7 @@ import math
 import mujoco
 import numpy as np
 
-from .scene import Scene
+from .scene import WALL_PREFIXES, Scene
 
 SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
 
@@ -52,8 +52,9 @@ class Plant:
         jl, jr = m.joint("left_wheel"), m.joint("right_wheel")
         self._ql, self._qr = int(jl.qposadr[0]), int(jr.qposadr[0])
         self._vl, self._vr = int(jl.dofadr[0]), int(jr.dofadr[0])
-        wall_geoms = np.flatnonzero(m.geom_bodyid == m.body("walls").id)
+        wall_geoms = np.array([g for g in range(m.ngeom) if m.geom(g).name.startswith(WALL_PREFIXES)], int)
         self._g_lo, self._g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
+        assert self._g_hi - self._g_lo == wall_geoms.size, "the wall geoms are one run of ids (the world body's, in order)"
         self._sonar_adr = [int(m.sensor(n).adr[0]) for n in SONAR_NAMES]
         self._gyro_adr = int(m.sensor("imu_gyro").adr[0]) + 2
         self._base = m.body("base").id
