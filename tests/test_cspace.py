@@ -109,7 +109,7 @@ def test_exact_field_is_scipys_transform_bit_for_bit():
     walls, specks and the blocked border."""
     from scipy import ndimage
 
-    from gaplan_mj.grid.cspace import exact_field_m
+    from gaplan_mj.grid.distance import exact_field_m
 
     rng = np.random.default_rng(3)
     free = rng.random((301, 517)) > 0.02

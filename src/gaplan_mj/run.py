@@ -174,7 +174,7 @@ def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.rand
 
     prof = profile(pr.path_xy_m, limits_from(scn.controller))
     yaw0 = start_yaw(scn, prof)
-    scene = world_scene(scn, grid, prof.xy_m[0], yaw0)
+    scene = world_scene(scn, grid, prof.xy_m[0], yaw0, viewer=opts.viewer)
     if rec is not None:
         rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=scn.faults.obstacles)
     if opts.export_mjcf is not None:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .raycast import cast_rays
+from .raycast import WallIndex, cast_rays
 from .relocalise import RELOC_SWEEPS, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
@@ -52,6 +52,9 @@ NOISE_CAP_M = 0.12
 #: to be driven on.
 LOST_FOR_S = 1.0
 SCALE_RANGE = (0.75, 1.25)
+#: Maps with more wall boxes than this cast a sweep through a `WallIndex` (a lab's
+#: dozen is faster cast all at once).
+INDEX_MIN_BOXES = 48
 #: An echo this much nearer than the map's wall (or 3 sigma, if more) is of something
 #: the map does not hold [m].
 UNMAPPED_MIN_M = 0.10
@@ -93,6 +96,7 @@ class SonarEKF(Relocalisation):
         self.n = noise
         self._near = self.walls
         self._near_at = None
+        self._index = WallIndex(self.walls) if len(self.walls) > INDEX_MIN_BOXES else None
         self.lost_ticks = 0
         #: Sweeps in a row that disagreed with the estimate, failed relocalisations
         #: included: how long the filter has not known where it is.
@@ -175,8 +179,11 @@ class SonarEKF(Relocalisation):
         mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
         px, py = x + c * mx - s * my, y + s * mx + c * my
         phi = th + ma
-        boxes = self._boxes_near(x, y)
-        r, face = cast_rays(np.column_stack([px, py]), phi, boxes, self.rmax)
+        origins = np.column_stack([px, py])
+        if self._index is not None:
+            r, face = self._index.cast(origins, phi, self.rmax)
+        else:
+            r, face = cast_rays(origins, phi, self._boxes_near(x, y), self.rmax)
         cphi, sphi = np.cos(phi), np.sin(phi)
         dpx, dpy = -s * mx - c * my, c * mx - s * my  # d(origin)/d(theta)
         rf = np.where(np.isfinite(r), r, 0.0)

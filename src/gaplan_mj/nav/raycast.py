@@ -39,3 +39,64 @@ def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np
     hit = r <= max_range_m
     face = np.where(t0[rows, 0, j] >= t0[rows, 1, j], 0, 1)
     return np.where(hit, r, np.inf), np.where(hit, face, -1)
+
+
+class WallIndex:
+    """Wall rectangles bucketed on a uniform grid, so that a sweep's rays are cast
+    against the boxes near them rather than every box within sonar range (a SLAM map
+    holds hundreds there).
+
+    Each ray is sampled every ``step_m`` out to its range; a box is registered in every
+    bucket its rectangle grown by ``step_m / 2`` overlaps. A ray meets a box at some
+    point within range only if a sample lies within half a step of that point, hence in
+    one of the box's buckets: the boxes of the samples' buckets hold the first hit, and
+    `cast` returns exactly what `cast_rays` over all the boxes does (the candidates keep
+    their order, so even a tie at a seam resolves alike).
+
+    Args:
+        boxes_xyxy_m: ``(B, 4)`` rectangles ``x0, y0, x1, y1``.
+        cell_m: Bucket edge [m].
+        step_m: Sample spacing along a ray [m].
+    """
+
+    def __init__(self, boxes_xyxy_m: np.ndarray, cell_m: float = 0.5, step_m: float = 0.1):
+        self.boxes = np.asarray(boxes_xyxy_m, float).reshape(-1, 4)
+        self.cell_m, self.step_m = float(cell_m), float(step_m)
+        pad = 0.5 * self.step_m
+        grown = self.boxes + np.array([-pad, -pad, pad, pad])
+        self.lo = grown[:, :2].min(axis=0) if len(grown) else np.zeros(2)
+        hi = grown[:, 2:].max(axis=0) if len(grown) else np.ones(2)
+        self.shape = tuple(int(v) for v in np.floor((hi - self.lo) / self.cell_m).astype(int)[::-1] + 1)  # (ny, nx)
+        ny, nx = self.shape
+        i0 = np.floor((grown[:, :2] - self.lo) / self.cell_m).astype(int)
+        i1 = np.floor((grown[:, 2:] - self.lo) / self.cell_m).astype(int)
+        # every (box, bucket) pair of every box's bucket range, without a loop over boxes
+        wx, wy = i1[:, 0] - i0[:, 0] + 1, i1[:, 1] - i0[:, 1] + 1
+        n = wx * wy
+        box = np.repeat(np.arange(len(self.boxes)), n)
+        k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+        bx = i0[box, 0] + k % wx[box]
+        by = i0[box, 1] + k // wx[box]
+        bucket = by * nx + bx
+        order = np.lexsort((box, bucket))  # by bucket, boxes in index order within it
+        self._members = box[order]
+        counts = np.bincount(bucket, minlength=nx * ny)
+        self._start = np.concatenate([[0], np.cumsum(counts)])
+
+    def candidates(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
+        """Sorted indices of the boxes in the buckets the rays ``(k, 2)``, ``(k,)`` cross."""
+        t = np.arange(0.0, max_range_m + self.step_m, self.step_m)
+        c, s = np.cos(angles_rad), np.sin(angles_rad)
+        ny, nx = self.shape
+        ix = np.floor((origins_xy_m[:, 0:1] + c[:, None] * t - self.lo[0]) / self.cell_m).astype(np.intp)
+        iy = np.floor((origins_xy_m[:, 1:2] + s[:, None] * t - self.lo[1]) / self.cell_m).astype(np.intp)
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        b = np.unique(iy[inside] * nx + ix[inside])
+        lo, hi = self._start[b], self._start[b + 1]
+        n = hi - lo
+        idx = np.repeat(lo - (np.cumsum(n) - n), n) + np.arange(int(n.sum()))
+        return np.unique(self._members[idx])
+
+    def cast(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
+        """`cast_rays` against the boxes, through the index."""
+        return cast_rays(origins_xy_m, angles_rad, self.boxes[self.candidates(origins_xy_m, angles_rad, max_range_m)], max_range_m)

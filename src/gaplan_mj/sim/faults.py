@@ -19,12 +19,14 @@ from .scene import Scene, build_scene
 SET_DOWN_CLEARANCE_M = 0.25
 
 
-def world_scene(scn, grid, start_xy_m, yaw_rad: float) -> Scene:
+def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False) -> Scene:
     """The scene the robot drives in: the map's walls, and the faults that live in the
-    world (the true left wheel, the floor's friction, boxes the map does not hold)."""
+    world (the true left wheel, the floor's friction, boxes the map does not hold). A
+    big map's walls are pooled (`gaplan_mj.sim.walls`), unless a viewer shows them."""
     f = scn.faults
     return build_scene(grid, start_xy_m, yaw_rad, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
-                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=f.obstacles)
+                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=f.obstacles,
+                       pool=False if viewer else None)
 
 
 def set_down(cspace, x: float, y: float) -> tuple[float, float]:

@@ -56,7 +56,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     lim = limits_from(c)
     prof = profile(path_xy_m, lim)
     yaw0 = start_yaw(scn, prof)
-    scene = scene if scene is not None else world_scene(scn, cspace.grid, prof.xy_m[0], yaw0)
+    scene = scene if scene is not None else world_scene(scn, cspace.grid, prof.xy_m[0], yaw0, viewer=viewer)
     plant = Plant(scene)
     dt = plant.dt
     faults = FaultSchedule(scn.faults, dt, rng, cspace)

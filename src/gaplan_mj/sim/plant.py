@@ -16,7 +16,8 @@ import math
 import mujoco
 import numpy as np
 
-from .scene import WALL_PREFIXES, Scene
+from .scene import WALL_HEIGHT_M, WALL_PREFIXES, Scene, grown
+from .walls import GROWTH, WallPool, reach_m
 
 SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
 
@@ -43,26 +44,58 @@ class Plant:
     """The robot and its world in MuJoCo (``scene``), stepped at its own timestep."""
 
     def __init__(self, scene: Scene):
-        m = self.model = scene.model
-        d = self.data = mujoco.MjData(m)
-        mujoco.mj_forward(m, d)
+        self.scene = scene
+        m = scene.model
+        self._bind(m, mujoco.MjData(m))
+        mujoco.mj_forward(m, self.data)
         self.dt = float(m.opt.timestep)
-        self._sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        m.opt.disableflags |= self._sensor_off
         jl, jr = m.joint("left_wheel"), m.joint("right_wheel")
         self._ql, self._qr = int(jl.qposadr[0]), int(jr.qposadr[0])
         self._vl, self._vr = int(jl.dofadr[0]), int(jr.dofadr[0])
-        wall_geoms = np.array([g for g in range(m.ngeom) if m.geom(g).name.startswith(WALL_PREFIXES)], int)
-        self._g_lo, self._g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
-        assert self._g_hi - self._g_lo == wall_geoms.size, "the wall geoms are one run of ids (the world body's, in order)"
         self._sonar_adr = [int(m.sensor(n).adr[0]) for n in SONAR_NAMES]
         self._gyro_adr = int(m.sensor("imu_gyro").adr[0]) + 2
         self._base = m.body("base").id
         self.sonar_range_m = float(m.sensor_cutoff[m.sensor(SONAR_NAMES[0]).id]) or 5.0
         self.sonar_mounts = sonar_poses(m)
         self.torque_limit_Nm = float(m.actuator_ctrlrange[0, 1])
-        self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
         self._view = None
+        self.pool = None
+        if scene.pool_slots is not None:
+            self.pool = WallPool(m, scene.pool_slots, scene.boxes_xyxy_m, WALL_HEIGHT_M, reach_m(self.sonar_range_m))
+            self._refill(float(self._qpos[0]), float(self._qpos[1]))
+            mujoco.mj_forward(self.model, self.data)
+
+    def _bind(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Hold ``m``, ``d`` and what is read from them every step."""
+        self.model, self.data = m, d
+        self._sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        m.opt.disableflags |= self._sensor_off
+        wall_geoms = np.array([g for g in range(m.ngeom) if m.geom(g).name.startswith(WALL_PREFIXES)], int)
+        self._g_lo, self._g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
+        assert self._g_hi - self._g_lo == wall_geoms.size, "the wall geoms are one run of ids (the world body's, in order)"
+        self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
+
+    def _refill(self, x_m: float, y_m: float) -> None:
+        """Refill the wall pool at ``(x, y)``; if it has too few slots, recompile the
+        scene with more and carry MuJoCo's whole integration state (positions,
+        velocities, warm start, controls, applied forces) across, so the run goes on
+        exactly as if the slots had always been there."""
+        if self.pool.refresh(x_m, y_m):
+            return
+        need = self.pool.needed(x_m, y_m)
+        scene = grown(self.scene, max(need, int(GROWTH * len(self.scene.pool_slots))))
+        spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+        old_m, old_d = self.model, self.data
+        state = np.empty(mujoco.mj_stateSize(old_m, spec))
+        mujoco.mj_getState(old_m, old_d, state, spec)
+        d = mujoco.MjData(scene.model)
+        mujoco.mj_setState(scene.model, d, state, spec)
+        scene.model.opt.disableflags = old_m.opt.disableflags
+        self.scene = scene
+        self._bind(scene.model, d)
+        self.pool.rebind(scene.model, scene.pool_slots)
+        if not self.pool.refresh(x_m, y_m):  # pragma: no cover - grown to at least the need
+            raise RuntimeError("wall pool still short after growing")
 
     # ---------------------------------------------------------------- the robot's view
 
@@ -86,12 +119,22 @@ class Plant:
             self.model.opt.disableflags |= self._sensor_off
 
     def step(self) -> None:
+        if self.pool is not None:
+            q = self._qpos
+            x, y = float(q[0]), float(q[1])
+            if self.pool.due(x, y):
+                self._refill(x, y)
         mujoco.mj_step(self.model, self.data)
 
     def sonar(self) -> np.ndarray:
-        """``(8,)`` ranges [m] of the last sensing step; -1 where nothing within range."""
-        sd = self._sd
-        return np.array([sd[a] for a in self._sonar_adr])
+        """``(8,)`` ranges [m] of the last sensing step; -1 where nothing within range.
+
+        MuJoCo's rangefinder reads its cutoff when the first thing on the ray lies
+        beyond it and -1 when there is nothing at all: both are "no echo" to a sonar
+        (ARIA's 5 m), and with a pooled scene (`gaplan_mj.sim.walls`) the boxes beyond
+        reach are not there to tell them apart."""
+        sd, cut = self._sd, self.sonar_range_m
+        return np.array([r if r < cut else -1.0 for r in (sd[a] for a in self._sonar_adr)])
 
     def gyro_logged(self) -> float:
         """The IMU gyro's z reading of the last sensing step [rad/s]."""
@@ -124,6 +167,8 @@ class Plant:
         q[0], q[1] = x_m, y_m
         q[3:7] = (math.cos(0.5 * yaw_rad), 0.0, 0.0, math.sin(0.5 * yaw_rad))
         self._qvel[:] = 0.0
+        if self.pool is not None:
+            self._refill(x_m, y_m)
         mujoco.mj_forward(self.model, self.data)
 
     def open_viewer(self) -> None:

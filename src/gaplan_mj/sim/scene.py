@@ -8,14 +8,17 @@ a map compiles into a few geoms rather than one per cell.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from ..grid.maps import OccupancyGrid
 from ..robot import model_path as robot_model_path
+from .walls import PARKED_HALF_M, PARKED_XYZ_M, POOL_MIN_BOXES, initial_slots, reach_m
 
 WALL_HEIGHT_M = 0.5
 #: Collision bits (``models/README.md``): bit 1 the floor and what rolls on it (wheels,
@@ -23,6 +26,10 @@ WALL_HEIGHT_M = 0.5
 #: outline never meets a wall before the body does, so that pair is never tested.
 FLOOR_BITS = 1
 WALL_BITS = 2
+#: A slot's box before it holds one: ``x0, y0, x1, y1`` [m] far outside the map.
+PARKED_BOX = (PARKED_XYZ_M[0] - PARKED_HALF_M, PARKED_XYZ_M[1] - PARKED_HALF_M, PARKED_XYZ_M[0] + PARKED_HALF_M, PARKED_XYZ_M[1] + PARKED_HALF_M)
+#: The rangefinder whose cutoff sets a pool's reach (all eight share it).
+SONAR_0 = "sonar_0"
 #: Name prefixes of the wall geoms (the map's, and boxes it does not hold).
 WALL_PREFIXES = ("wall_", "unmapped_")
 
@@ -61,9 +68,67 @@ class Scene:
     model: mujoco.MjModel
     walls_xyxy_m: np.ndarray
     n_blocked_cells: int
+    #: Every box of the world ``(B, 4)`` [m]: the map's walls and the boxes it does not hold.
+    boxes_xyxy_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    #: A pooled scene's slot geom ids ``(K,)`` (`gaplan_mj.sim.walls`); None when every
+    #: box is a geom of its own.
+    pool_slots: np.ndarray | None = None
+    #: What rebuilds this scene with every box in place (for `to_xml` of a pooled one).
+    rebuild: Callable[[], Scene] | None = field(default=None, repr=False, compare=False)
 
     def to_xml(self) -> str:
+        """The scene as MJCF, every wall in place (a pooled scene is written whole)."""
+        if self.pool_slots is not None and self.rebuild is not None:
+            return self.rebuild().to_xml()
         return self.spec.to_xml()
+
+
+def _add_wall(wb, name: str, x0: float, y0: float, x1: float, y1: float, material: str) -> None:
+    # In the world body, not a body of their own: MuJoCo's broadphase then leaves
+    # them out of its per-step sweep (and its covariance over every moving geom)
+    # and the midphase walks the world's compile-time tree of them, so a robot
+    # meets only the boxes near it (a 1,322-box SLAM map: 8.3 k -> 18 k steps/s).
+    wb.add_geom(
+        name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
+        pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material=material,
+        contype=WALL_BITS, conaffinity=WALL_BITS, group=0,
+    )
+
+
+def add_slots(spec: mujoco.MjSpec, first: int, count: int) -> None:
+    """Add wall slots ``first .. first + count - 1`` to a scene's spec, parked."""
+    for i in range(first, first + count):
+        _add_wall(spec.worldbody, f"wall_slot_{i}", *PARKED_BOX, "wall_grey")
+
+
+def slot_ids(model: mujoco.MjModel, count: int) -> np.ndarray:
+    """Geom ids ``(count,)`` of a pooled scene's slots, in slot order."""
+    return np.array([model.geom(f"wall_slot_{i}").id for i in range(count)], int)
+
+
+def grown(scene: Scene, count: int) -> Scene:
+    """A pooled scene recompiled with ``count`` slots (the spec gains the difference)."""
+    have = len(scene.pool_slots)
+    add_slots(scene.spec, have, count - have)
+    model = scene.spec.compile()
+    return dataclasses.replace(scene, model=model, pool_slots=slot_ids(model, count))
+
+
+def _place_walls(spec: mujoco.MjSpec, walls_xyxy_m: np.ndarray, obstacles_xyxy_m: np.ndarray, pool_at_xy_m) -> int:
+    """Every box as a geom of its own, or (``pool_at_xy_m`` given) parked slots for
+    those in reach of that start. Returns the number of slots (0 unpooled)."""
+    if pool_at_xy_m is not None:
+        boxes = np.vstack([walls_xyxy_m, obstacles_xyxy_m])
+        n_slots = initial_slots(boxes, float(pool_at_xy_m[0]), float(pool_at_xy_m[1]), reach_m(spec.sensor(SONAR_0).cutoff))
+        add_slots(spec, 0, n_slots)
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)  # the slots move: no static tree
+        return n_slots
+    for i, box in enumerate(walls_xyxy_m.tolist()):
+        _add_wall(spec.worldbody, f"wall_{i}", *box, "wall_grey")
+    for i, box in enumerate(obstacles_xyxy_m.tolist()):
+        _add_wall(spec.worldbody, f"unmapped_{i}", *box, "unmapped_orange")
+    return 0
 
 
 def build_scene(
@@ -75,6 +140,7 @@ def build_scene(
     floor_friction: float | None = None,
     left_wheel_radius_scale: float = 1.0,
     obstacles_xyxy_m=(),
+    pool: bool | None = None,
 ) -> Scene:
     """Compile the map and the robot into one MuJoCo model.
 
@@ -86,9 +152,11 @@ def build_scene(
         floor_friction: Sliding friction of wheels on the floor (None: the model's).
         left_wheel_radius_scale: True left wheel radius over nominal (a fault).
         obstacles_xyxy_m: ``(K, 4)`` boxes ``x0, y0, x1, y1`` [m] in the world but not in
-            the map (a fault): part of the ``walls`` body, so touching one is a
-            collision, but not in ``Scene.walls_xyxy_m``, the map's walls the
+            the map (a fault): walls too, so touching one is a collision, but not in ``Scene.walls_xyxy_m``, the map's walls the
             localisation knows.
+        pool: Hold only the boxes within the robot's reach, in slots that
+            `gaplan_mj.sim.walls.WallPool` refills as it drives (None: for maps of more
+            than `POOL_MIN_BOXES` boxes; a viewer wants them all).
     """
     spec = mujoco.MjSpec.from_file(str(robot_model_path()))
     spec.modelname = "gaplan_scene"
@@ -114,22 +182,10 @@ def build_scene(
     rects = merge_rectangles(grid.blocked)
     h = grid.resolution_m
     xyxy = np.column_stack([lo[0] + rects[:, 0] * h, lo[1] + rects[:, 1] * h, lo[0] + rects[:, 2] * h, lo[1] + rects[:, 3] * h])
-    def add_box(name, x0, y0, x1, y1, material):
-        # In the world body, not a body of their own: MuJoCo's broadphase then leaves
-        # them out of its per-step sweep (and its covariance over every moving geom)
-        # and the midphase walks the world's compile-time tree of them, so a robot
-        # meets only the boxes near it (a 1,322-box SLAM map: 8.3 k -> 18 k steps/s).
-        wb.add_geom(
-            name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * WALL_HEIGHT_M],
-            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * WALL_HEIGHT_M], material=material,
-            contype=WALL_BITS, conaffinity=WALL_BITS, group=0,
-        )
-
-    for i, box in enumerate(xyxy.tolist()):
-        add_box(f"wall_{i}", *box, "wall_grey")
-    for i, box in enumerate(np.asarray(obstacles_xyxy_m, float).reshape(-1, 4).tolist()):
-        add_box(f"unmapped_{i}", *box, "unmapped_orange")
+    obstacles = np.asarray(obstacles_xyxy_m, float).reshape(-1, 4)
+    boxes = np.vstack([xyxy, obstacles])
+    pooled = len(boxes) > POOL_MIN_BOXES if pool is None else bool(pool)
+    n_slots = _place_walls(spec, xyxy, obstacles, start_xy_m if pooled else None)
     base = spec.body("base")
     base.pos = [float(start_xy_m[0]), float(start_xy_m[1]), 0.05]
     base.quat = [math.cos(0.5 * start_yaw_rad), 0.0, 0.0, math.sin(0.5 * start_yaw_rad)]
@@ -146,4 +202,11 @@ def build_scene(
         # floor beyond their 5 m), 1.6 deg at +-10 % (floor at 3.0-3.3 m), 3.2 deg at
         # +20 %; at -20 % it rocks onto its anti-tip skid and the right wheel lifts
     model = spec.compile()
-    return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.blocked.sum()))
+    slots = slot_ids(model, n_slots) if pooled else None
+
+    def rebuild() -> Scene:
+        return build_scene(grid, start_xy_m, start_yaw_rad, timestep_s=timestep_s, floor_friction=floor_friction,
+                           left_wheel_radius_scale=left_wheel_radius_scale, obstacles_xyxy_m=obstacles_xyxy_m, pool=False)
+
+    return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.blocked.sum()), boxes_xyxy_m=boxes,
+                 pool_slots=slots, rebuild=rebuild)

@@ -1,0 +1,90 @@
+"""The wall pool (`gaplan_mj.sim.walls`): a big map's scene with only the boxes in reach
+steps exactly as the scene with every box does."""
+
+import mujoco
+import numpy as np
+
+from conftest import SCENARIOS
+from gaplan_mj.config import load_scenario
+from gaplan_mj.planner.problem import load_grid
+from gaplan_mj.sim import walls
+from gaplan_mj.sim.plant import Plant
+from gaplan_mj.sim.scene import build_scene
+
+
+def _depot():
+    return load_grid(load_scenario(SCENARIOS / "depot_30m.yaml"))
+
+
+def _drive(plant: Plant, torques, carry_at: dict, steps: int):
+    """Step with the given torques ``(steps, 2)``, sensing every 10th step; carry the
+    robot where ``carry_at[step]`` says. Returns qpos and sonar/gyro per sensed step."""
+    q, sensed = [], []
+    for k in range(steps):
+        if k in carry_at:
+            plant.carry(*carry_at[k])
+        plant.actuate(*torques[k])
+        tick = k % 10 == 0
+        if tick:
+            plant.sensing(True)
+        plant.step()
+        if tick:
+            plant.sensing(False)
+            sensed.append(np.concatenate([plant.sonar(), [plant.gyro_logged()]]))
+        q.append(plant.data.qpos.copy())
+    return np.array(q), np.array(sensed)
+
+
+def test_pooled_depot_steps_bit_for_bit_like_the_whole_map(monkeypatch):
+    """Driven into the walls, carried across the map into a denser part (the pool grows
+    and recompiles mid-run), the pooled scene's positions, sonars and gyro are the
+    whole map's, bit for bit; and it holds a fraction of the boxes."""
+    grid = _depot()
+    start = np.array([1.5, 1.5])
+    monkeypatch.setattr(walls, "MIN_SLOTS", 8)  # start short so that the pool must grow
+    pooled = Plant(build_scene(grid, start, 0.3))
+    whole = Plant(build_scene(grid, start, 0.3, pool=False))
+    assert pooled.pool is not None and whole.pool is None
+    n0 = len(pooled.scene.pool_slots)
+    assert n0 < len(pooled.scene.boxes_xyxy_m) // 4
+    rng = np.random.default_rng(5)
+    steps = 3000
+    torques = np.repeat(rng.uniform(-0.06, 0.12, (steps // 100, 2)), 100, axis=0)
+    carry_at = {1500: (14.0, 9.0, 1.0), 2200: (5.0, 12.0, -2.0)}
+    qa, sa = _drive(pooled, torques, carry_at, steps)
+    qb, sb = _drive(whole, torques, carry_at, steps)
+    assert len(pooled.scene.pool_slots) > n0  # it grew
+    assert np.array_equal(qa, qb)
+    assert np.array_equal(sa, sb)
+    assert (sb[:, :8] > 0).sum() > 100  # the sonars saw walls
+    assert pooled.pool.refreshes >= 3
+
+
+def test_contacts_with_pooled_walls_are_counted():
+    """The robot pushed into a wall touches a slot geom: MuJoCo's contact, counted."""
+    grid = _depot()
+    plant = Plant(build_scene(grid, np.array([1.5, 1.5]), np.pi))
+    plant.push((-40.0, 0.0))
+    touched = False
+    for _ in range(1500):
+        plant.step()
+        touched |= plant.touching_walls()
+    assert touched
+
+
+def test_initial_slots_by_hand():
+    boxes = np.array([[0, 0, 1, 1], [10, 0, 11, 1], [0, 3, 1, 4]], float)
+    assert walls.boxes_within(boxes, 0.5, 0.5, 2.6).tolist() == [0, 2]
+    assert walls.boxes_within(boxes, 5.5, 0.5, 4.5).tolist() == [0, 1]
+    assert walls.initial_slots(boxes, 0.5, 0.5, 2.6) == 3  # min(all, max(MIN_SLOTS, 2 x 2))
+
+
+def test_lab_is_not_pooled_and_export_writes_every_wall(tmp_path):
+    lab = build_scene(load_grid(load_scenario(SCENARIOS / "s1.yaml")), np.array([2.5, 5.0]), 0.0)
+    assert lab.pool_slots is None
+    depot = build_scene(_depot(), np.array([1.5, 1.5]), 0.0)
+    assert depot.pool_slots is not None
+    path = tmp_path / "depot.xml"
+    path.write_text(depot.to_xml())
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert m.ngeom > depot.model.ngeom and m.geom("wall_0").id >= 0
