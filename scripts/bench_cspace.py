@@ -72,7 +72,7 @@ def main() -> None:
         build = time.perf_counter() - t
         res[f"{n}x{n}_{rep_name}"] = {
             "build_s": build, "memory_MB": c.nbytes / 2**20,
-            "clearance_100k_s": timed(lambda: c.clearance(q), rep),
+            "clearance_100k_s": timed(lambda c=c: c.clearance(q), rep),
         }
         del c
     d, s = CSpace(g, 0.21, "dense", max_memory_mb=None), CSpace(g, 0.21, "sparse")
