@@ -1,83 +1,104 @@
-"""Tracking figures (MuJoCo issue): s1-s3 under `pid` and `p_leader`, the 30 m depot
-errand, simulation speed against the model's bare stepping rate; `pid` with the sonar
-localisation (the default) and with dead reckoning alone, side by side.
+"""Tracking and simulation speed, each row beside its ceiling: the closed loop (recording
+off) against bare stepping of the very scene it drives in (the same compiled walls,
+the wall pool on big maps, sensors on the loop's ticks, no controller), measured in
+turn in one run so that a shared machine's drift moves both.
 
-    python scripts/bench_sim.py [--out runs/bench_sim.json]
+    python scripts/bench_sim.py [--reps 3] [--quick] [--out docs/results/bench_sim.json]
 
-Recording off: the figures are for the closed loop itself.
+Rows: s1-s3 under ``pid`` with the sonar EKF (the default), with dead reckoning, and
+under ``p_leader``; the depot errand (``scenarios/depot_30m.yaml``); the longest fixed
+pair of each shared map (``scenarios/benchmark_pairs.yaml``: the ROS SLAM maps and
+the MovingAI maps). Real-time factors are medians of ``--reps``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
+import yaml
 
-from gaplan_mj.config import load_scenario
-from gaplan_mj.planner.search import plan
+from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.planner.problem import build_problem
-from gaplan_mj.sim.scene import build_scene
-from gaplan_mj.sim import simulate
+from gaplan_mj.planner.search import plan
+from gaplan_mj.sim import simulate, start_yaw, world_scene
+from gaplan_mj.sim.plant import Plant
+from gaplan_mj.nav.profile import limits_from, profile
 
 ROOT = Path(__file__).resolve().parents[1]
+SC = ROOT / "scenarios"
 
 
-def drive(name, overrides=()):
-    scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", list(overrides))
+def cases(quick: bool):
+    for k in ("s1", "s2", "s3"):
+        yield f"{k} pid", load_scenario(SC / f"{k}.yaml")
+        if not quick:
+            yield f"{k} pid dead reckoning", load_scenario(SC / f"{k}.yaml", ["controller.localisation=none"])
+            yield f"{k} p_leader", load_scenario(SC / f"{k}.yaml", ["controller.type=p_leader", "sim.max_time=900"])
+    yield "depot_30m pid", load_scenario(SC / "depot_30m.yaml")
+    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())
+    for name, spec in pairs["maps"].items():
+        p = max(spec["pairs"], key=lambda q: q["shortest_m"])
+        yield f"{name} longest pair pid", parse_scenario(
+            {"map": spec["map"], "units": "metres", "start": p["start"], "goal": p["goal"], "robot": {"margin": pairs.get("margin_m", 0.03)}},
+            source=name, base_dir=SC)
+
+
+def bare_rtf(scn, pb, path_xy_m, seconds: float = 4.0) -> tuple[float, int]:
+    """Real-time factor of the scene stepping alone: the plant's step (MuJoCo and the
+    wall pool's upkeep), sensors on every log tick, a gentle constant torque."""
+    prof = profile(path_xy_m, limits_from(scn.controller))
+    scene = world_scene(scn, pb.cspace.grid, prof.xy_m[0], start_yaw(scn, prof))
+    plant = Plant(scene)
+    every = max(1, int(round(1.0 / (scn.sim.log_hz * plant.dt))))
+    plant.actuate(0.03, 0.03)
+    n = int(seconds / plant.dt)
+    t = time.perf_counter()
+    for k in range(n):
+        tick = k % every == 0
+        if tick:
+            plant.sensing(True)
+        plant.step()
+        if tick:
+            plant.sensing(False)
+            plant.sonar()
+        plant.touching_walls()
+    return n * plant.dt / (time.perf_counter() - t), int(plant.model.ngeom)
+
+
+def row(scn, reps: int) -> dict:
     pb = build_problem(scn)
     pr = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
-    t = time.perf_counter()
-    r = simulate(scn, pb.cspace, pr.path_xy_m, pb.goal_xy_m)
-    wall = time.perf_counter() - t  # includes building the scene
-    return {"status": r.status, "reach_time_s": r.reach_time_s, "min_time_s": r.min_time_s,
-            "bound_s": 1.3 * r.min_time_s + 2.0, "time_ratio": (r.reach_time_s or np.nan) / r.min_time_s,
-            "collisions": r.collisions, "max_crosstrack_m": r.max_crosstrack_m, "rms_crosstrack_m": r.rms_crosstrack_m,
-            "final_distance_m": r.final_distance_m, "odometry_drift_m": r.odometry_drift_m, "min_clearance_m": r.min_clearance_m,
-            "max_pose_error_m": r.max_pose_error_m, "pose_error_m": r.pose_error_m,
-            "sim_time_s": r.sim_time_s, "loop_wall_s": r.wall_time_s, "realtime_factor": r.realtime_factor,
-            "realtime_factor_with_scene_build": r.sim_time_s / wall, "path_length_m": pr.length_m}, pb
-
-
-def bare_rate(pb, seconds=5.0):
-    """Steps per second of the compiled scene alone, no controller, sensors on as compiled."""
-    sc = build_scene(pb.grid, pb.start_xy_m, 0.0)
-    m, d = sc.model, mujoco.MjData(sc.model)
-    out = {}
-    for label, flags in (("sensors_every_step", 0), ("sensors_off", int(mujoco.mjtDisableBit.mjDSBL_SENSOR))):
-        m.opt.disableflags = flags
-        n = int(seconds / m.opt.timestep)
-        t = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-        out[label] = n / (time.perf_counter() - t)
-    out["wall_geoms"] = len(sc.walls_xyxy_m)
-    return out
+    loop, bare, r, ngeom = [], [], None, 0
+    for _ in range(reps):
+        r = simulate(scn, pb.cspace, pr.path_xy_m, pb.goal_xy_m)
+        loop.append(r.realtime_factor)
+        b, ngeom = bare_rtf(scn, pb, pr.path_xy_m)
+        bare.append(b)
+    return {"status": r.status, "reach_time_s": r.reach_time_s, "min_time_s": r.min_time_s, "collisions": r.collisions,
+            "max_crosstrack_m": r.max_crosstrack_m, "rms_crosstrack_m": r.rms_crosstrack_m, "max_pose_error_m": r.max_pose_error_m,
+            "path_length_m": pr.length_m, "sim_time_s": r.sim_time_s, "relocalisations": r.relocalisations,
+            "loop_rtf": statistics.median(loop), "bare_rtf": statistics.median(bare), "loop_over_bare": statistics.median(a / b for a, b in zip(loop, bare)),
+            "loop_rtf_all": loop, "bare_rtf_all": bare, "scene_geoms": ngeom}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="s1-s3 pid and the maps only")
     ap.add_argument("--out", type=Path)
-    ap.add_argument("--skip-p-leader", action="store_true")
     args = ap.parse_args()
-    res = {"pid": {}, "pid_dead_reckoning": {}, "p_leader": {}, "bare_steps_per_s": {}}
-    for name in ("s1", "s2", "s3"):
-        res["pid"][name], pb = drive(name)
-        print("pid", name, json.dumps(res["pid"][name]), flush=True)
-        res["pid_dead_reckoning"][name], _ = drive(name, ["controller.localisation=none"])
-        print("pid, dead reckoning", name, json.dumps(res["pid_dead_reckoning"][name]), flush=True)
-        if not args.skip_p_leader:
-            res["p_leader"][name], _ = drive(name, ["controller.type=p_leader", "sim.max_time=900"])
-            print("p_leader", name, json.dumps(res["p_leader"][name]), flush=True)
-        res["bare_steps_per_s"][name] = bare_rate(pb)
-    res["depot_30m"], pb = drive("depot_30m")
-    res["depot_30m_dead_reckoning"], _ = drive("depot_30m", ["controller.localisation=none"])
-    res["bare_steps_per_s"]["depot_30m"] = bare_rate(pb)
-    print("depot_30m", json.dumps(res["depot_30m"]))
-    print("bare", json.dumps(res["bare_steps_per_s"]))
+    res = {}
+    for name, scn in cases(args.quick):
+        res[name] = row(scn, args.reps)
+        x = res[name]
+        print(f"| {name} | {x['status']} | {x['reach_time_s'] or float('nan'):.2f} / {x['min_time_s']:.2f} s | "
+              f"{1000 * x['max_crosstrack_m']:.1f} / {1000 * x['rms_crosstrack_m']:.1f} mm | {1000 * x['max_pose_error_m']:.1f} mm | "
+              f"{x['collisions']} | {x['loop_rtf']:.0f}x | {x['bare_rtf']:.0f}x ({x['scene_geoms']} geoms) |", flush=True)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(res, indent=1))

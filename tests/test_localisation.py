@@ -232,3 +232,42 @@ def test_relocalisation_does_not_move_on_a_handful_of_echoes():
         assert moved.relocalise() is True and moved.relocalisations == 1
     finally:
         loc.RELOC_MIN_RAYS = keep
+
+
+def _depot_walls():
+    from conftest import SCENARIOS
+    from gaplan_mj.config import load_scenario
+    from gaplan_mj.planner.problem import build_problem
+    from gaplan_mj.sim.scene import merge_rectangles
+
+    pb = build_problem(load_scenario(SCENARIOS / "depot_30m.yaml"))
+    g, lo = pb.grid, np.asarray(pb.grid.origin_xy_m)
+    r, h = merge_rectangles(g.blocked), g.resolution_m
+    walls = np.column_stack([lo[0] + r[:, 0] * h, lo[1] + r[:, 1] * h, lo[0] + r[:, 2] * h, lo[1] + r[:, 3] * h])
+    return walls, pb
+
+
+def test_wall_index_casts_what_every_box_gives():
+    """The bucketed caster against the depot's 1,322 boxes: ranges and faces equal to
+    the all-boxes slab method for random rays, axis-parallel ones, rays from inside a
+    box and rays along a shared seam, one sweep at a time and in bulk."""
+    from gaplan_mj.nav.raycast import WallIndex
+
+    walls, pb = _depot_walls()
+    index = WallIndex(walls)
+    rng = np.random.default_rng(11)
+    free = np.argwhere(pb.cspace.free_cells)
+    c = free[rng.integers(len(free), size=4000)]
+    lo, h = np.asarray(pb.grid.origin_xy_m), pb.grid.resolution_m
+    org = lo + (c[:, ::-1] + 0.5) * h + rng.uniform(-0.3, 0.3, (4000, 2))
+    ang = rng.uniform(-math.pi, math.pi, 4000)
+    ang[:40], ang[40:80], ang[80:120] = 0.0, math.pi / 2, -math.pi
+    org[120:140] = walls[:20, :2] + 0.01  # inside a box: range 0
+    org[140:160, 1] = walls[20:40, 1]  # along a box's bottom face
+    ref_r, ref_f = cast_rays(org, ang, walls, 5.0)
+    r, f = index.cast_each(org, ang, 5.0)
+    assert np.array_equal(r, ref_r) and np.array_equal(f, ref_f)
+    assert np.isfinite(ref_r).mean() > 0.5 and (ref_r == 0).sum() >= 20
+    for k in range(0, 400, 8):  # sweep by sweep, as the filter casts
+        r, f = index.cast(org[k : k + 8], ang[k : k + 8], 5.0)
+        assert np.array_equal(r, ref_r[k : k + 8]) and np.array_equal(f, ref_f[k : k + 8])

@@ -199,6 +199,14 @@ class SonarEKF(Relocalisation):
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         return r, face, H, incidence
 
+    def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
+        """First hits ``(range, face)`` of many rays from near the estimate: through the
+        wall index on a big map (each ray against its own buckets' boxes), else against
+        ``boxes_near`` (`_boxes_near` of the estimate). The same values either way."""
+        if self._index is not None:
+            return self._index.cast_each(origins_xy_m, angles_rad, self.rmax)
+        return cast_rays(origins_xy_m, angles_rad, boxes_near, self.rmax)
+
     def _boxes_near(self, x: float, y: float) -> np.ndarray:
         # only walls within sonar range (plus a metre of travel) can be hit: refilter the
         # map's rectangles when the robot has moved half a metre

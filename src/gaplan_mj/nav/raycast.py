@@ -100,3 +100,57 @@ class WallIndex:
     def cast(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
         """`cast_rays` against the boxes, through the index."""
         return cast_rays(origins_xy_m, angles_rad, self.boxes[self.candidates(origins_xy_m, angles_rad, max_range_m)], max_range_m)
+
+    def cast_each(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
+        """`cast_rays` for many rays ``(k, 2)``, ``(k,)`` (a relocalisation's thousands),
+        each against only the boxes of its own buckets: the slab test on (ray, box)
+        pairs, then each ray's nearest hit — the lowest box index among equal ranges, as
+        `cast_rays` breaks ties. Same values as `cast_rays` over every box."""
+        k = len(angles_rad)
+        out_r, out_f = np.full(k, np.inf), np.full(k, -1)
+        if k == 0 or len(self.boxes) == 0:
+            return out_r, out_f
+        t = np.arange(0.0, max_range_m + self.step_m, self.step_m)
+        c, s = np.cos(angles_rad), np.sin(angles_rad)
+        ny, nx = self.shape
+        ix = np.floor((origins_xy_m[:, 0:1] + c[:, None] * t - self.lo[0]) / self.cell_m).astype(np.intp)
+        iy = np.floor((origins_xy_m[:, 1:2] + s[:, None] * t - self.lo[1]) / self.cell_m).astype(np.intp)
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        b = np.where(inside, iy * nx + ix, -1)
+        # a ray crosses a (convex) bucket in one stretch: a bucket differing from the
+        # previous sample's is a new (ray, bucket), without a sort
+        new = inside.copy()
+        new[:, 1:] &= b[:, 1:] != b[:, :-1]
+        ray = np.broadcast_to(np.arange(k)[:, None], b.shape)[new]
+        bucket = b[new]
+        lo, hi = self._start[bucket], self._start[bucket + 1]
+        n = hi - lo
+        if int(n.sum()) == 0:
+            return out_r, out_f
+        idx = np.repeat(lo - (np.cumsum(n) - n), n) + np.arange(int(n.sum()))
+        pr, pb = np.repeat(ray, n), self._members[idx]  # (ray, box) pairs grouped by ray; repeats are harmless
+        tt, _ = _slabs(origins_xy_m[pr], c[pr], s[pr], self.boxes[pb])
+        starts = np.flatnonzero(np.r_[True, pr[1:] != pr[:-1]])
+        rays = pr[starts]
+        r = np.minimum.reduceat(tt, starts)
+        # among a ray's pairs at its least range, the lowest box index (`cast_rays`'s argmin)
+        big = np.iinfo(np.int64).max
+        box = np.minimum.reduceat(np.where(tt == np.repeat(r, np.diff(np.r_[starts, len(pr)])), pb, big), starts)
+        hit = r <= max_range_m
+        _, face = _slabs(origins_xy_m[rays], c[rays], s[rays], self.boxes[np.minimum(box, len(self.boxes) - 1)])
+        out_r[rays] = np.where(hit, r, np.inf)
+        out_f[rays] = np.where(hit, face, -1)
+        return out_r, out_f
+
+
+def _slabs(o: np.ndarray, c: np.ndarray, s: np.ndarray, B: np.ndarray):
+    """`cast_rays`'s slab test on paired rays and boxes ``(n, 2)``, ``(n,)``, ``(n,)``,
+    ``(n, 4)``: entry range (inf for a miss) and the face it enters by."""
+    u = np.column_stack([c, s])
+    inv = 1.0 / np.where(np.abs(u) < 1e-12, 1e-12, u)
+    ta, tb = (B[:, 0:2] - o) * inv, (B[:, 2:4] - o) * inv
+    t0 = np.minimum(ta, tb)
+    t_in = t0.max(axis=1)
+    t_out = np.maximum(ta, tb).min(axis=1)
+    tt = np.where((t_in <= t_out) & (t_out >= 0.0), np.maximum(t_in, 0.0), np.inf)
+    return tt, np.where(t0[:, 0] >= t0[:, 1], 0, 1)

@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 
-from .raycast import cast_rays
 
 #: Relocalisation moves the pose only on at least this many echoes in its sweeps.
 RELOC_MIN_RAYS = 12
@@ -23,7 +22,7 @@ RELOC_SWEEPS = 5
 
 class Relocalisation:
     """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
-    ``relocalisations``, ``lost_ticks``, ``_sweeps`` and ``_boxes_near``."""
+    ``relocalisations``, ``lost_ticks``, ``_sweeps``, ``_boxes_near`` and ``cast_many``."""
 
     def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
@@ -51,7 +50,7 @@ class Relocalisation:
             mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
             ox = bx[..., None] + cb * mx - sb * my  # (C, K, 8)
             oy = by[..., None] + sb * mx + cb * my
-            r, _ = cast_rays(np.column_stack([ox.ravel(), oy.ravel()]), (bth[..., None] + ma).ravel(), boxes, self.rmax)
+            r, _ = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth[..., None] + ma).ravel(), boxes)
             r = r.reshape(ox.shape)
             zz = np.broadcast_to(Z[None], r.shape)
             seen, echo = np.isfinite(r), zz > 0.0
