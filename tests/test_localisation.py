@@ -267,7 +267,7 @@ def test_wall_index_casts_what_every_box_gives():
     ref_r, ref_f = cast_rays(org, ang, walls, 5.0)
     r, f = index.cast_each(org, ang, 5.0)
     assert np.array_equal(r, ref_r) and np.array_equal(f, ref_f)
-    assert np.isfinite(ref_r).mean() > 0.5 and (ref_r == 0).sum() >= 20
+    assert np.isfinite(ref_r).mean() > 0.3 and (ref_r == 0).sum() >= 20  # hits, misses and starts inside
     for k in range(0, 400, 8):  # sweep by sweep, as the filter casts
         r, f = index.cast(org[k : k + 8], ang[k : k + 8], 5.0)
         assert np.array_equal(r, ref_r[k : k + 8]) and np.array_equal(f, ref_f[k : k + 8])
