@@ -16,15 +16,15 @@ def _depot():
     return load_grid(load_scenario(SCENARIOS / "depot_30m.yaml"))
 
 
-def _drive(plant: Plant, torques, carry_at: dict, steps: int):
-    """Step with the given torques ``(steps, 2)``, sensing every 10th step; carry the
+def _drive(plant: Plant, torques, carry_at: dict, steps: int, every: int = 10):
+    """Step with the given torques ``(steps, 2)``, sensing every ``every``-th step; carry the
     robot where ``carry_at[step]`` says. Returns qpos and sonar/gyro per sensed step."""
     q, sensed = [], []
     for k in range(steps):
         if k in carry_at:
             plant.carry(*carry_at[k])
         plant.actuate(*torques[k])
-        tick = k % 10 == 0
+        tick = k % every == 0
         if tick:
             plant.sensing(True)
         plant.step()
@@ -41,7 +41,10 @@ def test_pooled_depot_steps_bit_for_bit_like_the_whole_map(monkeypatch):
     whole map's, bit for bit; and it holds a fraction of the boxes."""
     grid = _depot()
     start = np.array([1.5, 1.5])
-    monkeypatch.setattr(walls, "MIN_SLOTS", 8)  # start short so that the pool must grow
+    from gaplan_mj.sim import scene as scene_mod
+
+    # start with no headroom at all, so that the pool must grow as the robot drives
+    monkeypatch.setattr(scene_mod, "initial_slots", lambda b, x, y, r: len(walls.boxes_within(b, x, y, r)))
     pooled = Plant(build_scene(grid, start, 0.3))
     whole = Plant(build_scene(grid, start, 0.3, pool=False))
     assert pooled.pool is not None and whole.pool is None
@@ -51,12 +54,25 @@ def test_pooled_depot_steps_bit_for_bit_like_the_whole_map(monkeypatch):
     steps = 3000
     torques = np.repeat(rng.uniform(-0.06, 0.12, (steps // 100, 2)), 100, axis=0)
     carry_at = {1500: (14.0, 9.0, 1.0), 2200: (5.0, 12.0, -2.0)}
-    qa, sa = _drive(pooled, torques, carry_at, steps)
-    qb, sb = _drive(whole, torques, carry_at, steps)
+    grew_on_tick = []
+    grow = Plant._refill
+
+    def watched(self, x, y):  # the growth the loop meets: inside a sensing step
+        n = len(self.scene.pool_slots)
+        grow(self, x, y)
+        if len(self.scene.pool_slots) > n and self.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR == 0:
+            grew_on_tick.append(n)
+
+    monkeypatch.setattr(Plant, "_refill", watched)
+    # sensing every step, so that a pool that grows as the robot drives does so in the
+    # middle of a sensor step, as it may in the loop
+    qa, sa = _drive(pooled, torques, carry_at, steps, every=1)
+    qb, sb = _drive(whole, torques, carry_at, steps, every=1)
     assert len(pooled.scene.pool_slots) > n0  # it grew
+    assert grew_on_tick  # at least once while a sensor step was under way
     assert np.array_equal(qa, qb)
     assert np.array_equal(sa, sb)
-    assert (sb[:, :8] > 0).sum() > 100  # the sonars saw walls
+    assert (sb[:, :8] > 0).sum() > 1000  # the sonars saw walls
     assert pooled.pool.refreshes >= 3
 
 
@@ -76,7 +92,7 @@ def test_initial_slots_by_hand():
     boxes = np.array([[0, 0, 1, 1], [10, 0, 11, 1], [0, 3, 1, 4]], float)
     assert walls.boxes_within(boxes, 0.5, 0.5, 2.6).tolist() == [0, 2]
     assert walls.boxes_within(boxes, 5.5, 0.5, 4.5).tolist() == [0, 1]
-    assert walls.initial_slots(boxes, 0.5, 0.5, 2.6) == 3  # min(all, max(MIN_SLOTS, 2 x 2))
+    assert walls.initial_slots(boxes, 0.5, 0.5, 2.6) == 3  # min(all, max(MIN_SLOTS, ceil(1.25 x 2)))
 
 
 def test_lab_is_not_pooled_and_export_writes_every_wall(tmp_path):

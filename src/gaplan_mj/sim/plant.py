@@ -90,9 +90,9 @@ class Plant:
         mujoco.mj_getState(old_m, old_d, state, spec)
         d = mujoco.MjData(scene.model)
         mujoco.mj_setState(scene.model, d, state, spec)
-        scene.model.opt.disableflags = old_m.opt.disableflags
         self.scene = scene
         self._bind(scene.model, d)
+        scene.model.opt.disableflags = old_m.opt.disableflags  # after _bind: a sensor tick stays one
         self.pool.rebind(scene.model, scene.pool_slots)
         if not self.pool.refresh(x_m, y_m):  # pragma: no cover - grown to at least the need
             raise RuntimeError("wall pool still short after growing")

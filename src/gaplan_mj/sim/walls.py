@@ -35,9 +35,10 @@ REACH_EXTRA_M = 0.2 + REFRESH_M + 0.05
 #: Where a slot with no box waits: far outside any map, under the floor [m].
 PARKED_XYZ_M = (-1.0e4, -1.0e4, -10.0)
 PARKED_HALF_M = 0.01
-#: The fewest slots a pool starts with; on running short it grows by half again.
+#: The fewest slots a pool starts with; it starts with, and on running short grows to,
+#: this much more than it needs.
 MIN_SLOTS = 64
-GROWTH = 1.5
+GROWTH = 1.25
 
 
 def reach_m(sonar_cutoff_m: float) -> float:
@@ -54,9 +55,11 @@ def boxes_within(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach: float)
 
 
 def initial_slots(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach: float) -> int:
-    """Slots for a pool starting at ``(x, y)``: twice what is in reach there, at least
-    `MIN_SLOTS` (it grows if a denser part of the map needs more)."""
-    return int(min(len(boxes_xyxy_m), max(MIN_SLOTS, 2 * len(boxes_within(np.asarray(boxes_xyxy_m, float).reshape(-1, 4), x_m, y_m, reach)))))
+    """Slots for a pool starting at ``(x, y)``: `GROWTH` times what is in reach there,
+    at least `MIN_SLOTS` (it grows if a denser part of the map needs more). Every slot
+    costs a step what a box does, parked or not, so the headroom is kept small."""
+    n = len(boxes_within(np.asarray(boxes_xyxy_m, float).reshape(-1, 4), x_m, y_m, reach))
+    return int(min(len(boxes_xyxy_m), max(MIN_SLOTS, math.ceil(GROWTH * n))))
 
 
 class WallPool:
