@@ -271,3 +271,27 @@ def test_wall_index_casts_what_every_box_gives():
     for k in range(0, 400, 8):  # sweep by sweep, as the filter casts
         r, f = index.cast(org[k : k + 8], ang[k : k + 8], 5.0)
         assert np.array_equal(r, ref_r[k : k + 8]) and np.array_equal(f, ref_f[k : k + 8])
+
+
+def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
+    """A 10 cm step in a wall (one box ending at y = 0, the next starting there 0.1 m
+    further on): the ray along y = 0 reads 3.0 or 3.1 m by a hundredth of a radian, so
+    its prediction is on an edge with a 0.1 m spread; the rays on the flat faces have
+    none. Its reading off the other box passes the gate (3.5 sigma is 17 cm there); as
+    plain noise (5 cm there) it drags a 5 cm-uncertain estimate by centimetres; with
+    the 10 cm spread counted (a variance five times larger) by a quarter of that."""
+    step = np.array([[3.0, -2.0, 3.2, 0.0], [3.1, 0.0, 3.3, 2.0]])
+    mounts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -0.3], [0.0, 0.0, 0.3]])
+    turned = []
+    for spread in (True, False):
+        ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.05))
+        r, _, _, inc = ekf.expected()
+        assert r[0] in (3.0, 3.1)  # grazing both boxes: either, by a rounding
+        assert r[1:].tolist() == pytest.approx([3.0 / math.cos(0.3), 3.1 / math.cos(0.3)])
+        assert ekf.edge_spread(r, inc).tolist() == pytest.approx([0.1, 0.0, 0.0], abs=1e-3)  # 3.1 / cos(0.01) - 3.0
+        if not spread:
+            ekf.edge_spread = lambda r, inc: np.zeros(len(r))
+        used = ekf.update(np.array([6.1 - r[0], 3.0 / math.cos(0.3), 3.1 / math.cos(0.3)]))  # off the other box
+        assert used == 3
+        turned.append(math.hypot(ekf.pose[0], ekf.pose[1]))
+    assert turned[1] > 0.01 and turned[0] < 0.3 * turned[1], turned

@@ -52,6 +52,9 @@ NOISE_CAP_M = 0.12
 #: to be driven on.
 LOST_FOR_S = 1.0
 SCALE_RANGE = (0.75, 1.25)
+#: Half the angle [rad] between the rays cast either side of a prediction to tell an
+#: edge of the walls (`SonarEKF.edge_spread`).
+EDGE_RAD = 0.01
 #: Maps with more wall boxes than this cast a sweep through a `WallIndex` (a lab's
 #: dozen is faster cast all at once).
 INDEX_MIN_BOXES = 48
@@ -180,10 +183,7 @@ class SonarEKF(Relocalisation):
         px, py = x + c * mx - s * my, y + s * mx + c * my
         phi = th + ma
         origins = np.column_stack([px, py])
-        if self._index is not None:
-            r, face = self._index.cast(origins, phi, self.rmax)
-        else:
-            r, face = cast_rays(origins, phi, self._boxes_near(x, y), self.rmax)
+        r, face = self._cast(origins, phi, x, y)
         cphi, sphi = np.cos(phi), np.sin(phi)
         dpx, dpy = -s * mx - c * my, c * mx - s * my  # d(origin)/d(theta)
         rf = np.where(np.isfinite(r), r, 0.0)
@@ -198,6 +198,35 @@ class SonarEKF(Relocalisation):
         H[:, 2] = np.where(fx, (rf * sphi - dpx) * inv, np.where(fy, -(rf * cphi + dpy) * inv, 0.0))
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         return r, face, H, incidence
+
+    def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
+        if self._index is not None:
+            return self._index.cast(origins, phi, self.rmax)
+        return cast_rays(origins, phi, self._boxes_near(x, y), self.rmax)
+
+    def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray) -> np.ndarray:
+        """``(8,)`` [m] how far each predicted ray ``r`` (`expected` at the estimate,
+        with its incidence) could read otherwise, where it lies at an edge of the walls:
+        0 where rays `EDGE_RAD` to either side read what the face it hits allows at that
+        incidence, else the largest difference (a corner, a gap in a jagged SLAM wall,
+        a wall ending into the open). There the range jumps with the heading and the
+        face's Jacobian knows nothing of it: the update counts the spread as noise, so
+        a reading off the far side of the edge cannot wrench the heading (the
+        linorobot lab's longest pair lost the robot so)."""
+        x, y, th = self.mu[:3]
+        c, s = math.cos(th), math.sin(th)
+        mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
+        origins = np.column_stack([x + c * mx - s * my, y + s * mx + c * my])
+        phi = th + ma
+        two = np.concatenate([phi - EDGE_RAD, phi + EDGE_RAD])
+        rs, _ = self._cast(np.vstack([origins, origins]), two, x, y)
+        rf = np.where(np.isfinite(r), r, self.rmax)
+        jump = np.abs(np.where(np.isfinite(rs), rs, self.rmax).reshape(2, -1) - rf[None]).max(axis=0)
+        # a plane at incidence a moves the range by about r tan(a) d(phi) (at 65 degrees
+        # and 5 m, 11 cm for 0.01 rad): twice that and 2 cm more is not that plane
+        inc = np.minimum(np.nan_to_num(incidence_rad, nan=0.0), self.n.max_incidence_rad)
+        allow = 0.02 + 2.0 * rf * np.tan(inc) * EDGE_RAD
+        return np.where(jump > allow, jump, 0.0)
 
     def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
         """First hits ``(range, face)`` of many rays from near the estimate: through the
@@ -227,6 +256,7 @@ class SonarEKF(Relocalisation):
         r, face, Hp, inc = self.expected()
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
+        spread = self.edge_spread(r, inc) if ok.any() else np.zeros(len(r))
         n_expect = int(ok.sum())
         self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
         if n_expect == 0:
@@ -234,7 +264,7 @@ class SonarEKF(Relocalisation):
         rf = np.where(seen, r, 0.0)
         nu = z - rf
         sig = self.sonar_sigma_m + 0.01 * rf
-        R = sig * sig
+        R = sig * sig + spread * spread
         # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
         Sd = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1) + R
         cand = ok.copy()
