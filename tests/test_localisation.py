@@ -290,7 +290,7 @@ def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
         assert r[1:].tolist() == pytest.approx([3.0 / math.cos(0.3), 3.1 / math.cos(0.3)])
         assert ekf.edge_spread(r, inc).tolist() == pytest.approx([0.1, 0.0, 0.0], abs=1e-3)  # 3.1 / cos(0.01) - 3.0
         if not spread:
-            ekf.edge_spread = lambda r, inc: np.zeros(len(r))
+            ekf.edge_spread = lambda r, *rest: np.zeros(len(r))
         used = ekf.update(np.array([6.1 - r[0], 3.0 / math.cos(0.3), 3.1 / math.cos(0.3)]))  # off the other box
         assert used == 3
         turned.append(math.hypot(ekf.pose[0], ekf.pose[1]))

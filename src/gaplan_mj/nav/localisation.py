@@ -177,13 +177,24 @@ class SonarEKF(Relocalisation):
 
     def expected(self, mu: np.ndarray | None = None):
         """Predicted ranges ``(8,)``, faces, and the ``(8, 3)`` Jacobian on the pose."""
+        return self._expected(mu, sides=False)[:4]
+
+    def _expected(self, mu: np.ndarray | None, sides: bool):
+        """`expected`, and with ``sides`` the ``(2, 8)`` ranges of rays `EDGE_RAD` to
+        either side (for `edge_spread`), cast in the same call."""
         x, y, th = (self.mu if mu is None else mu)[:3]
         c, s = math.cos(th), math.sin(th)
         mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
         px, py = x + c * mx - s * my, y + s * mx + c * my
         phi = th + ma
         origins = np.column_stack([px, py])
-        r, face = self._cast(origins, phi, x, y)
+        side = None
+        if sides:
+            n = len(phi)
+            r3, f3 = self._cast(np.vstack([origins, origins, origins]), np.concatenate([phi, phi - EDGE_RAD, phi + EDGE_RAD]), x, y)
+            r, face, side = r3[:n], f3[:n], r3[n:].reshape(2, n)
+        else:
+            r, face = self._cast(origins, phi, x, y)
         cphi, sphi = np.cos(phi), np.sin(phi)
         dpx, dpy = -s * mx - c * my, c * mx - s * my  # d(origin)/d(theta)
         rf = np.where(np.isfinite(r), r, 0.0)
@@ -197,14 +208,14 @@ class SonarEKF(Relocalisation):
         H[:, 1] = np.where(fy, -inv, 0.0)
         H[:, 2] = np.where(fx, (rf * sphi - dpx) * inv, np.where(fy, -(rf * cphi + dpy) * inv, 0.0))
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
-        return r, face, H, incidence
+        return r, face, H, incidence, side
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
         if self._index is not None:
             return self._index.cast(origins, phi, self.rmax)
         return cast_rays(origins, phi, self._boxes_near(x, y), self.rmax)
 
-    def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray) -> np.ndarray:
+    def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray, side_m: np.ndarray | None = None) -> np.ndarray:
         """``(8,)`` [m] how far each predicted ray ``r`` (`expected` at the estimate,
         with its incidence) could read otherwise, where it lies at an edge of the walls:
         0 where rays `EDGE_RAD` to either side read what the face it hits allows at that
@@ -213,15 +224,9 @@ class SonarEKF(Relocalisation):
         face's Jacobian knows nothing of it: the update counts the spread as noise, so
         a reading off the far side of the edge cannot wrench the heading (the
         linorobot lab's longest pair lost the robot so)."""
-        x, y, th = self.mu[:3]
-        c, s = math.cos(th), math.sin(th)
-        mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
-        origins = np.column_stack([x + c * mx - s * my, y + s * mx + c * my])
-        phi = th + ma
-        two = np.concatenate([phi - EDGE_RAD, phi + EDGE_RAD])
-        rs, _ = self._cast(np.vstack([origins, origins]), two, x, y)
+        rs = self._expected(None, sides=True)[4] if side_m is None else side_m
         rf = np.where(np.isfinite(r), r, self.rmax)
-        jump = np.abs(np.where(np.isfinite(rs), rs, self.rmax).reshape(2, -1) - rf[None]).max(axis=0)
+        jump = np.abs(np.where(np.isfinite(rs), rs, self.rmax) - rf[None]).max(axis=0)
         # a plane at incidence a moves the range by about r tan(a) d(phi) (at 65 degrees
         # and 5 m, 11 cm for 0.01 rad): twice that and 2 cm more is not that plane
         inc = np.minimum(np.nan_to_num(incidence_rad, nan=0.0), self.n.max_incidence_rad)
@@ -253,10 +258,10 @@ class SonarEKF(Relocalisation):
         # MuJoCo clamps a rangefinder at its cutoff: an echo at the cutoff is "nothing
         # nearer", not a wall there
         z = np.where(np.asarray(ranges_m, float) >= self.rmax - 1e-9, -1.0, np.asarray(ranges_m, float))
-        r, face, Hp, inc = self.expected()
+        r, face, Hp, inc, side = self._expected(None, sides=True)
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
-        spread = self.edge_spread(r, inc) if ok.any() else np.zeros(len(r))
+        spread = self.edge_spread(r, inc, side) if ok.any() else np.zeros(len(r))
         n_expect = int(ok.sum())
         self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
         if n_expect == 0:
