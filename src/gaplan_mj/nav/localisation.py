@@ -167,7 +167,9 @@ class SonarEKF(Relocalisation):
         G[0:3, 0] = col(0.5 * kl, dth_ddl)
         G[0:3, 1] = col(0.5 * kr, dth_ddr)
         q = self.n.wheel_sigma2_m
-        Q = G @ np.diag([q * abs(dl_m) + 1e-12, q * abs(dr_m) + 1e-12]) @ G.T
+        # G diag(d) G' with the diagonal as a column scaling: the same products, the
+        # zeros of diag(d) only ever added
+        Q = (G * np.array([q * abs(dl_m) + 1e-12, q * abs(dr_m) + 1e-12])) @ G.T
         if dth_gyro is not None:
             Q[2, 2] += self.n.gyro_sigma_rad**2
         walk = self.n.scale_walk2_per_m * abs(ds)
@@ -229,7 +231,7 @@ class SonarEKF(Relocalisation):
         jump = np.abs(np.where(np.isfinite(rs), rs, self.rmax) - rf[None]).max(axis=0)
         # a plane at incidence a moves the range by about r tan(a) d(phi) (at 65 degrees
         # and 5 m, 11 cm for 0.01 rad): twice that and 2 cm more is not that plane
-        inc = np.minimum(np.nan_to_num(incidence_rad, nan=0.0), self.n.max_incidence_rad)
+        inc = np.minimum(incidence_rad, self.n.max_incidence_rad)  # arccos of a clipped cosine: never NaN
         allow = 0.02 + 2.0 * rf * np.tan(inc) * EDGE_RAD
         return np.where(jump > allow, jump, 0.0)
 
