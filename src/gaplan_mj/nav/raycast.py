@@ -83,15 +83,21 @@ class WallIndex:
         counts = np.bincount(bucket, minlength=nx * ny)
         self._start = np.concatenate([[0], np.cumsum(counts)])
 
-    def candidates(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
-        """Sorted indices of the boxes in the buckets the rays ``(k, 2)``, ``(k,)`` cross."""
+    def _samples(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
+        """Bucket of every sample ``(k, S)`` of the rays (-1 off the grid), whether it
+        is on the grid, and the rays' direction cosines and sines ``(k,)``."""
         t = np.arange(0.0, max_range_m + self.step_m, self.step_m)
         c, s = np.cos(angles_rad), np.sin(angles_rad)
         ny, nx = self.shape
         ix = np.floor((origins_xy_m[:, 0:1] + c[:, None] * t - self.lo[0]) / self.cell_m).astype(np.intp)
         iy = np.floor((origins_xy_m[:, 1:2] + s[:, None] * t - self.lo[1]) / self.cell_m).astype(np.intp)
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        b = np.unique(iy[inside] * nx + ix[inside])
+        return np.where(inside, iy * nx + ix, -1), inside, c, s
+
+    def candidates(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
+        """Sorted indices of the boxes in the buckets the rays ``(k, 2)``, ``(k,)`` cross."""
+        b, inside, _, _ = self._samples(origins_xy_m, angles_rad, max_range_m)
+        b = np.unique(b[inside])
         lo, hi = self._start[b], self._start[b + 1]
         n = hi - lo
         idx = np.repeat(lo - (np.cumsum(n) - n), n) + np.arange(int(n.sum()))
@@ -110,13 +116,7 @@ class WallIndex:
         out_r, out_f = np.full(k, np.inf), np.full(k, -1)
         if k == 0 or len(self.boxes) == 0:
             return out_r, out_f
-        t = np.arange(0.0, max_range_m + self.step_m, self.step_m)
-        c, s = np.cos(angles_rad), np.sin(angles_rad)
-        ny, nx = self.shape
-        ix = np.floor((origins_xy_m[:, 0:1] + c[:, None] * t - self.lo[0]) / self.cell_m).astype(np.intp)
-        iy = np.floor((origins_xy_m[:, 1:2] + s[:, None] * t - self.lo[1]) / self.cell_m).astype(np.intp)
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        b = np.where(inside, iy * nx + ix, -1)
+        b, inside, c, s = self._samples(origins_xy_m, angles_rad, max_range_m)
         # a ray crosses a (convex) bucket in one stretch: a bucket differing from the
         # previous sample's is a new (ray, bucket), without a sort
         new = inside.copy()
