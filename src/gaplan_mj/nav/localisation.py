@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .raycast import WallIndex, cast_rays
+from .raycast import WallIndex, boxes_within, cast_rays
 from .relocalise import RELOC_SWEEPS, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
@@ -247,10 +247,7 @@ class SonarEKF(Relocalisation):
         # only walls within sonar range (plus a metre of travel) can be hit: refilter the
         # map's rectangles when the robot has moved half a metre
         if self._near_at is None or math.hypot(x - self._near_at[0], y - self._near_at[1]) > 0.5:
-            w, reach = self.walls, self.rmax + 1.0
-            dx = np.maximum(np.maximum(w[:, 0] - x, x - w[:, 2]), 0.0)
-            dy = np.maximum(np.maximum(w[:, 1] - y, y - w[:, 3]), 0.0)
-            self._near = w[dx * dx + dy * dy <= reach * reach]
+            self._near = self.walls[boxes_within(self.walls, x, y, self.rmax + 1.0)]
             self._near_at = (x, y)
         return self._near
 

@@ -6,6 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 
+def boxes_within(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach_m: float) -> np.ndarray:
+    """Indices of the rectangles ``(B, 4)`` within ``reach_m`` [m] of ``(x, y)``, in order."""
+    b = boxes_xyxy_m
+    dx = np.maximum(np.maximum(b[:, 0] - x_m, x_m - b[:, 2]), 0.0)
+    dy = np.maximum(np.maximum(b[:, 1] - y_m, y_m - b[:, 3]), 0.0)
+    return np.flatnonzero(dx * dx + dy * dy <= reach_m * reach_m)
+
+
 def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np.ndarray, max_range_m: float):
     """First hit of each ray on a set of axis-aligned rectangles (the slab method).
 

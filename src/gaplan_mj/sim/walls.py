@@ -25,6 +25,8 @@ import math
 import mujoco
 import numpy as np
 
+from ..nav.raycast import boxes_within
+
 #: Maps with more wall boxes than this are pooled (a lab's dozen costs nothing).
 POOL_MIN_BOXES = 128
 #: The robot drives this far [m] before the boxes in reach are chosen again.
@@ -44,14 +46,6 @@ GROWTH = 1.25
 def reach_m(sonar_cutoff_m: float) -> float:
     """Distance [m] from the axle within which a box must be in a slot."""
     return float(sonar_cutoff_m) + REACH_EXTRA_M
-
-
-def boxes_within(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach: float) -> np.ndarray:
-    """Indices of the boxes ``(B, 4)`` within ``reach`` [m] of ``(x, y)``, in order."""
-    b = boxes_xyxy_m
-    dx = np.maximum(np.maximum(b[:, 0] - x_m, x_m - b[:, 2]), 0.0)
-    dy = np.maximum(np.maximum(b[:, 1] - y_m, y_m - b[:, 3]), 0.0)
-    return np.flatnonzero(dx * dx + dy * dy <= reach * reach)
 
 
 def initial_slots(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach: float) -> int:
