@@ -60,11 +60,8 @@ def bare_rtf(scn, pb, path_xy_m, seconds: float = 4.0) -> tuple[float, int]:
     t = time.perf_counter()
     for k in range(n):
         tick = k % every == 0
+        plant.step(sense=tick)
         if tick:
-            plant.sensing(True)
-        plant.step()
-        if tick:
-            plant.sensing(False)
             plant.sonar()
         plant.touching_walls()
     return n * plant.dt / (time.perf_counter() - t), int(plant.model.ngeom)

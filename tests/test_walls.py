@@ -25,11 +25,8 @@ def _drive(plant: Plant, torques, carry_at: dict, steps: int, every: int = 10):
             plant.carry(*carry_at[k])
         plant.actuate(*torques[k])
         tick = k % every == 0
+        plant.step(sense=tick)
         if tick:
-            plant.sensing(True)
-        plant.step()
-        if tick:
-            plant.sensing(False)
             sensed.append(np.concatenate([plant.sonar(), [plant.gyro_logged()]]))
         q.append(plant.data.qpos.copy())
     return np.array(q), np.array(sensed)
@@ -55,14 +52,21 @@ def test_pooled_depot_steps_bit_for_bit_like_the_whole_map(monkeypatch):
     torques = np.repeat(rng.uniform(-0.06, 0.12, (steps // 100, 2)), 100, axis=0)
     carry_at = {1500: (14.0, 9.0, 1.0), 2200: (5.0, 12.0, -2.0)}
     grew_on_tick = []
-    grow = Plant._refill
+    grow, step = Plant._refill, Plant.step
+    sensing = [False]
+
+    def stepped(self, sense=False):
+        sensing[0] = sense
+        step(self, sense=sense)
+        sensing[0] = False
 
     def watched(self, x, y):  # the growth the loop meets: inside a sensing step
         n = len(self.scene.pool_slots)
         grow(self, x, y)
-        if len(self.scene.pool_slots) > n and self.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR == 0:
+        if len(self.scene.pool_slots) > n and sensing[0]:
             grew_on_tick.append(n)
 
+    monkeypatch.setattr(Plant, "step", stepped)
     monkeypatch.setattr(Plant, "_refill", watched)
     # sensing every step, so that a pool that grows as the robot drives does so in the
     # middle of a sensor step, as it may in the loop

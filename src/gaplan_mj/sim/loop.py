@@ -88,16 +88,13 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
             ct_true = sup.truth.locate(tx, ty)[1]
             track.add(ct_true)
             tick = step % every == 0
-            if tick:
-                plant.sensing(True)
             if step in fault_steps:
                 for ev in faults.before_step(step, t, plant):
                     sup.note(ev)
-            plant.step()
+            plant.step(sense=tick)
             if step in fault_steps:
                 faults.after_step(step, plant)
             if tick:
-                plant.sensing(False)
                 sonar = faults.sonar(plant.sonar(), plant.sonar_range_m)
                 v_cap, w_cap = _sweep(t, every * dt, sonar, est, slip, guard, sup, drive.v)
                 log.row(t, true, est.odom.pose, est.pose, sup.follower.reference_xy(), (drive.target_l, drive.target_r), (wl, wr), (phl, phr),

@@ -92,7 +92,6 @@ class Plant:
         mujoco.mj_setState(scene.model, d, state, spec)
         self.scene = scene
         self._bind(scene.model, d)
-        scene.model.opt.disableflags = old_m.opt.disableflags  # after _bind: a sensor tick stays one
         self.pool.rebind(scene.model, scene.pool_slots)
         if not self.pool.refresh(x_m, y_m):  # pragma: no cover - grown to at least the need
             raise RuntimeError("wall pool still short after growing")
@@ -111,20 +110,21 @@ class Plant:
         self._ctrl[0] = torque_l_Nm
         self._ctrl[1] = torque_r_Nm
 
-    def sensing(self, on: bool) -> None:
-        """Compute the sensors in the next step (on a sensor tick) or not."""
-        if on:
-            self.model.opt.disableflags &= ~self._sensor_off
-        else:
-            self.model.opt.disableflags |= self._sensor_off
-
-    def step(self) -> None:
+    def step(self, sense: bool = False) -> None:
+        """One physics step; with ``sense`` (a sensor tick) MuJoCo computes the sensors
+        in it, which `sonar` and `gyro_logged` then read."""
         if self.pool is not None:
             q = self._qpos
             x, y = float(q[0]), float(q[1])
             if self.pool.due(x, y):
                 self._refill(x, y)
-        mujoco.mj_step(self.model, self.data)
+        if sense:
+            m = self.model
+            m.opt.disableflags &= ~self._sensor_off
+            mujoco.mj_step(m, self.data)
+            m.opt.disableflags |= self._sensor_off
+        else:
+            mujoco.mj_step(self.model, self.data)
 
     def sonar(self) -> np.ndarray:
         """``(8,)`` ranges [m] of the last sensing step; -1 where nothing within range.
