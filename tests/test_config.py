@@ -39,7 +39,7 @@ def test_unknown_top_level_key():
         ({"units": "inches"}, r"units: Input should be 'cells' or 'metres'"),
         ({"start": [1.0]}, r"start"),
         ({"start": [math.nan, 3]}, r"start\[0\]: Input should be a finite number"),
-        ({"start": "here"}, r"start"),
+        ({"start": ""}, r"start: String should have at least 1 character"),
         ({"planner": {"population": "many"}}, r"planner.population: .*valid integer.*'many'"),
         ({"controller": {"type": "mpc"}}, r"controller.type: Input should be 'pid', 'p_leader' or 'rpp'"),
         ({"map": {"file": "x.map"}}, None),

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from .exceptions import ConfigError
 
@@ -41,6 +41,13 @@ class MapConfig(_Strict):
     occupied_thresh: Rate = 0.65
     free_thresh: Rate = 0.196
     mode: Literal["trinary", "scale", "raw"] = "trinary"
+    #: ARIA ForbiddenLine/ForbiddenArea cairns block planning (never physics or sensors).
+    forbidden: bool = True
+    #: A Nav2 keepout mask (map_server YAML + image, relative to the scenario): its
+    #: occupied cells are forbidden like an ARIA forbidden area.
+    keepout: str | None = None
+    #: ARIA Sim.BoxObstacle sectors become boxes in the simulated world (not the map).
+    sim_boxes: bool = True
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -110,24 +117,7 @@ class PlannerConfig(_Strict):
         return self
 
 
-#: The report's Table 2, literally (mutation_width in cells, as the report's genes are cells).
-SEED_PRESET: dict[str, Any] = {
-    "population": 40, "waypoints": 5, "crossover_rate": 0.8, "mutation_rate": 0.1,
-    "tournament_size": 2, "mutation_width": 0.5, "max_generations": 300, "min_generations": 100,
-    "selection": "tournament", "crossover": "single_point", "mutation": "uniform", "elitism": 0,
-    "init": "random", "grow_waypoints": False, "stall_generations": 20, "tolerance": 1e-4,
-    "mutation_width_m": None, "mutation_decay": 1.0, "taut": False,
-}
-#: The project's best measured settings (README, "Presets").
-DEFAULT_PRESET: dict[str, Any] = {
-    "population": 48, "waypoints": 5, "crossover_rate": 0.9, "mutation_rate": 0.05,
-    "tournament_size": 3, "mutation_width": 0.5, "max_generations": 150, "min_generations": 10,
-    "selection": "tournament", "crossover": "sbx", "mutation": "gaussian", "elitism": 2,
-    "init": "routes", "grow_waypoints": True, "stall_generations": 10, "tolerance": 1e-3,
-    "mutation_width_m": 0.02, "mutation_decay": 0.05, "route_fraction": 1.0, "route_jitter_m": 0.05,
-    "taut": True,
-}
-PRESETS = {"seed": SEED_PRESET, "default": DEFAULT_PRESET}
+from .presets import DEFAULT_PRESET, PRESETS, SEED_PRESET  # noqa: E402,F401  (re-exported)
 
 
 class ControllerConfig(_Strict):
@@ -182,6 +172,9 @@ class SimConfig(_Strict):
     timestep: Annotated[float, Field(gt=0.0, le=0.05, allow_inf_nan=False)] = 0.002
     log_hz: Annotated[float, Field(gt=0.0, le=500.0)] = 50.0
     stop_speed: Positive = 0.02
+    #: Where a goal has a heading (ARIA GoalWithHeading, a dock): reached also means
+    #: facing it within this many degrees.
+    goal_heading_tolerance_deg: Annotated[float, Field(gt=0.0, le=180.0, allow_inf_nan=False)] = 10.0
 
 
 class PushConfig(_Strict):
@@ -216,12 +209,24 @@ class FaultsConfig(_Strict):
     obstacles: list[Box] = []
 
 
+#: A place: ``[x, y]`` (in the scenario's ``units``) or a name from the map. The
+#: discriminator picks the branch by the input's type, so an error names one branch.
+Where = Annotated[
+    Annotated[tuple[Finite, Finite], Tag("xy")] | Annotated[str, Field(min_length=1), Tag("name")],
+    Discriminator(lambda v: "name" if isinstance(v, str) else "xy"),
+]
+#: Union branch tags, left out of an error's key.
+_TAGS = {"xy", "name"}
+
+
 class Scenario(_Strict):
     name: str
     map: MapConfig
     units: Literal["cells", "metres"] = "cells"
-    start: tuple[Finite, Finite]
-    goal: tuple[Finite, Finite]
+    start: Where
+    goal: Where | None = None
+    #: A mission: places visited in order (instead of ``goal``).
+    goals: Annotated[list[Where], Field(min_length=1)] | None = None
     start_yaw_deg: Finite | None = None
     robot: RobotConfig = RobotConfig()
     planner: PlannerConfig = PlannerConfig()
@@ -236,6 +241,17 @@ class Scenario(_Strict):
     @classmethod
     def _map_shorthand(cls, v):
         return {"file": v} if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _goal_or_goals(self):
+        if (self.goal is None) == (self.goals is None):
+            raise ValueError("give exactly one of 'goal' (one place) or 'goals' (a mission: places in order)")
+        return self
+
+    @property
+    def targets(self) -> list:
+        """The places to reach, in order: ``[goal]`` or ``goals``."""
+        return [self.goal] if self.goals is None else list(self.goals)
 
     def map_path(self) -> Path | None:
         return None if self.map.file is None else (Path(self.base_dir) / self.map.file)
@@ -292,7 +308,7 @@ def _format_loc(loc: tuple) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("function-after", "tuple", "list") or str(part).startswith("function-"):
+        elif part in ("function-after", "tuple", "list") or part in _TAGS or str(part).startswith("function-"):
             continue
         else:
             out += ("." if out else "") + str(part)
@@ -320,9 +336,13 @@ def parse_scenario(raw: Any, *, source: str = "<memory>", base_dir: str | Path =
     for ov in overrides:
         apply_override(raw, ov)
     _check_keys(raw, Scenario, where, "")
-    for req in ("map", "start", "goal"):
+    for req in ("map", "start"):
         if req not in raw:
-            raise ConfigError(f"{where}: {req}: missing; a scenario needs 'map', 'start' and 'goal'")
+            raise ConfigError(f"{where}: {req}: missing; a scenario needs 'map', 'start' and 'goal' (or 'goals')")
+    if "goal" not in raw and "goals" not in raw:
+        raise ConfigError(f"{where}: goal: missing; a scenario needs 'map', 'start' and 'goal' (or 'goals', a mission)")
+    if raw.get("goal") is not None and raw.get("goals") is not None:
+        raise ConfigError(f"{where}: goals: given together with 'goal'; a scenario has one goal or a mission of 'goals', not both")
     raw.setdefault("name", Path(source).stem if source != "<memory>" else "scenario")
     planner = raw.get("planner") or {}
     if not isinstance(planner, dict):

@@ -21,8 +21,9 @@ from .config import Scenario
 from .planner.fitness import PathFitness
 from .planner.search import PlanResult, plan
 from .planner.replan import replanner
-from .planner.problem import PlanningProblem, build_problem
-from .output.summary import SCHEMA, plan_section, sim_section, write_json_atomic
+from .planner.problem import PlanningProblem, Target, build_problem
+from .nav.mission import Goal, Mission
+from .output.summary import SCHEMA, leg_sim_section, place_section, plan_section, sim_section, write_json_atomic
 
 EXIT = {"reached": 0, "planned": 0, "not_reached": 1, "collision": 1, "no_path": 3, "plan_failed": 4, "interrupted": 130}
 
@@ -99,6 +100,7 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
 
         rec = Recorder(opts.rrd, spawn=opts.spawn, grid=grid, name=scn.name, seed=seed)
         rec.log_inputs(scenario_text, resolved_yaml(scn), problem.start_xy_m, problem.goal_xy_m)
+        rec.log_zones(problem.targets)
     summary = _summary_head(scn, problem, opts)
     pr = sim = None
     seen: list[tuple[int, float, float, np.ndarray]] = []
@@ -148,9 +150,10 @@ def _summary_head(scn: Scenario, problem: PlanningProblem, opts: RunOptions) -> 
         "schema": SCHEMA, "scenario": scn.name, "status": "interrupted", "seed": seed,
         "map": {"width": grid.width, "height": grid.height, "resolution": grid.resolution_m,
                 "origin": [grid.origin_xy_m[0], grid.origin_xy_m[1]], "source": grid.source, **grid.counts(),
-                "cspace_cache": problem.cspace.cache_status},
-        "start": {"cell": np.round(problem.start_cell, 3).tolist(), "world": np.round(problem.start_xy_m, 4).tolist()},
-        "goal": {"cell": np.round(problem.goal_cell, 3).tolist(), "world": np.round(problem.goal_xy_m, 4).tolist()},
+                **_features_summary(scn, grid), "cspace_cache": problem.cspace.cache_status},
+        "start": place_section(_start_target(problem), grid),
+        "goal": place_section(problem.targets[0], grid),
+        **({"goals": [place_section(t, grid) for t in problem.targets]} if scn.goals is not None else {}),
         "robot": {"radius_m": problem.radius_m, "margin_m": scn.robot.margin},
         "planner": {"preset": scn.planner.preset},
         "controller": {"type": scn.controller.type, "pose_source": scn.controller.pose_source,
@@ -161,22 +164,64 @@ def _summary_head(scn: Scenario, problem: PlanningProblem, opts: RunOptions) -> 
     }
 
 
+def _start_target(problem: PlanningProblem) -> Target:
+    given = problem.scenario.start
+    return Target(problem.start_xy_m, given if isinstance(given, str) else None, problem.start_heading_rad)
+
+
+def _features_summary(scn: Scenario, grid) -> dict:
+    """What the map holds beyond walls, as used: forbidden cells, places, boxes."""
+    f = grid.features
+    return {"forbidden_cells": int(grid.forbidden.sum()) if grid.forbidden is not None else 0,
+            "forbidden_lines": int(len(f.forbidden_lines_m)) if scn.map.forbidden else 0,
+            "forbidden_areas": int(len(f.forbidden_areas_m)) if scn.map.forbidden else 0,
+            "places": f.names(), "sim_boxes": int(len(f.sim_boxes_m)) if scn.map.sim_boxes else 0}
+
+
+def mission_of(problem: PlanningProblem, pr: PlanResult, planner) -> Mission:
+    """The run's goals as a `Mission`: the first leg planned (``pr``), the later ones
+    planned by ``planner.plan_leg`` (a `Replanner`) when the robot gets there."""
+    s = problem.scenario.sim
+    goals = [Goal(t.xy_m, t.heading_rad, t.describe()) for t in problem.targets]
+    return Mission(goals, planner.plan_leg, s.goal_tolerance, math.radians(s.goal_heading_tolerance_deg), pr, pr.path_xy_m)
+
+
+def _legs_section(problem: PlanningProblem, pr: PlanResult | None, sim) -> list[dict]:
+    """Every goal of a mission: its plan and what the drive did (``not_attempted`` for
+    the goals after the first failing leg)."""
+    stats = problem.cspace.stats()
+    legs = list(sim.legs) if sim is not None else []
+    out = []
+    for i, t in enumerate(problem.targets):
+        if i < len(legs):
+            leg = legs[i]
+            out.append({"goal": t.describe(), "status": leg.status,
+                        "plan": plan_section(leg.plan, stats) if leg.plan is not None else None, "sim": leg_sim_section(leg)})
+        elif i == 0 and pr is not None:
+            out.append({"goal": t.describe(), "status": pr.status if not pr.feasible else "planned",
+                        "plan": plan_section(pr, stats), "sim": None})
+        else:
+            out.append({"goal": t.describe(), "status": "not_attempted", "plan": None, "sim": None})
+    return out
+
+
 def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.random.Generator, opts: RunOptions, rec,
            summary: dict, files: list[Path]):
     """Compile the scene, export it if asked, and drive the plan (unless ``--no-sim``):
     ``(status, sim result or None)``; the summary's ``sim`` is filled in."""
     from .nav.profile import limits_from, profile
     from .sim import simulate, start_yaw, world_scene
+    from .sim.faults import unmapped_boxes
     from .sim.scene import WALL_HEIGHT_M
 
     grid = problem.grid
     sim = None
 
     prof = profile(pr.path_xy_m, limits_from(scn.controller))
-    yaw0 = start_yaw(scn, prof)
+    yaw0 = start_yaw(scn, prof, problem.start_heading_rad)
     scene = world_scene(scn, grid, prof.xy_m[0], yaw0, viewer=opts.viewer)
     if rec is not None:
-        rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=scn.faults.obstacles)
+        rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=unmapped_boxes(scn, grid))
     if opts.export_mjcf is not None:
         opts.export_mjcf.parent.mkdir(parents=True, exist_ok=True)
         opts.export_mjcf.write_text(scene.to_xml())
@@ -187,9 +232,10 @@ def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.rand
         sbar = _progress(int(math.ceil(scn.sim.max_time)), "drive", "sim s", opts.quiet)
         try:
             replans: list[PlanResult] = []
+            rp = replanner(problem, scn.planner, rng, log=replans)
             sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, scene=scene, viewer=opts.viewer,
-                           on_progress=lambda t: sbar.update(1), rng=rng,
-                           replan=replanner(problem, scn.planner, rng, log=replans))
+                           on_progress=lambda t: sbar.update(1), rng=rng, replan=rp,
+                           mission=mission_of(problem, pr, rp), start_heading_rad=problem.start_heading_rad)
         finally:
             sbar.close()
         summary["sim"] = sim_section(sim)
@@ -202,6 +248,8 @@ def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.rand
 
             rec.log_sim(sim.log, sonar_poses(scene.model))
             rec.log_replans(sim.replans)
+            if len(sim.legs) > 1:
+                rec.log_legs([(leg.path[0], leg.path[1], str(leg.goal.label)) for leg in sim.legs if leg.path is not None])
     return status, sim
 
 
@@ -210,6 +258,8 @@ def _finish(summary: dict, status: str, t_start: float, problem: PlanningProblem
     """Whatever happened: the status and timings into the summary, the recording closed,
     the pictures and the summary written."""
     summary["status"] = status
+    if scn.goals is not None:
+        summary["legs"] = _legs_section(problem, pr, sim)
     summary["wall_time_s"] = round(time.perf_counter() - t_start, 4)
     pre = problem.timing_s
     summary["timing"] = {
@@ -257,7 +307,9 @@ def plan_and_drive(scn: Scenario, problem: PlanningProblem | None = None):
     pr = plan(problem, scn.planner, rng, keep_population=False)
     if not pr.feasible:
         return problem, pr, None
-    sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, rng=rng, replan=replanner(problem, scn.planner, rng))
+    rp = replanner(problem, scn.planner, rng)
+    sim = simulate(scn, problem.cspace, pr.path_xy_m, problem.goal_xy_m, rng=rng, replan=rp, mission=mission_of(problem, pr, rp),
+                   start_heading_rad=problem.start_heading_rad)
     return problem, pr, sim
 
 
@@ -288,8 +340,14 @@ def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: P
         pop = _sampler(problem, X.shape[1] // 2, pr.degree)(X)
     driven = sim.log.true_pose[:, :2] if sim is not None and sim.log is not None else None
     title = f"{scn.name}: length {pr.length_m:.2f} m, fitness {pr.fitness:.1f} cells, {pr.generations} generations, {pr.evaluations} evaluations"
+    if scn.goals is not None:
+        title = f"{scn.name}: mission of {len(scn.goals)} goals; leg 1 {pr.length_m:.2f} m, {pr.generations} generations"
+    from .sim.faults import unmapped_boxes
+
+    legs = [leg.path[1] for leg in sim.legs[1:] if leg.path is not None] if sim is not None else []
     plan_png(p1, problem.grid, pr, problem.start_xy_m, problem.goal_xy_m, pop, driven, title,
-             replans=sim.replans if sim is not None else (), unmapped_xyxy_m=scn.faults.obstacles)
+             replans=sim.replans if sim is not None else (), unmapped_xyxy_m=unmapped_boxes(scn, problem.grid),
+             legs=legs, targets=[t.xy_m for t in problem.targets])
     convergence_png(p2, pr.history, f"{scn.name} ({scn.planner.preset} preset, seed {scn.planner.seed})")
     return [p1, p2]
 

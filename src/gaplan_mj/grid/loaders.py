@@ -3,7 +3,8 @@
 * ROS map_server YAML + PGM/PNG (every key: image, resolution, origin, negate,
   occupied_thresh, free_thresh, mode trinary/scale/raw),
 * MovingAI ``.map`` (``type octile``; resolution from the scenario),
-* ARIA/MobileSim ``.map`` (``2D-Map``: LINES and DATA in millimetres, rasterised),
+* ARIA/MobileSim ``.map`` (``2D-Map``: LINES and DATA in millimetres, rasterised, and its
+  cairns: `gaplan_mj.grid.aria`),
 * a plain image or ``.npy`` array plus a resolution,
 * inline ``grid`` rows.
 
@@ -21,6 +22,7 @@ import numpy as np
 import yaml
 
 from ..exceptions import MapError
+from .aria import load_aria
 from .maps import FREE, IMAGE_SUFFIXES, MOVINGAI_BLOCKED, MOVINGAI_PASSABLE, OCCUPIED, ROS_DEFAULTS, UNKNOWN, OccupancyGrid
 
 
@@ -258,72 +260,6 @@ def load_movingai(path: Path, resolution: Any, *, origin_xy_m=(0.0, 0.0), where:
         raise MapError(f"{where}: unknown terrain character(s) {sorted(bad)}; expected . G S @ O T W")
     occ = np.where(np.isin(chars, list(MOVINGAI_BLOCKED)), OCCUPIED, FREE).astype(np.int8)
     return OccupancyGrid(np.ascontiguousarray(occ[::-1]), res, tuple(origin_xy_m), False, str(path), {"format": "movingai"})
-
-
-def load_aria(path: Path, resolution: Any, *, where: str | None = None) -> OccupancyGrid:
-    """An ARIA/MobileSim ``2D-Map`` (Mapper3): LINES and DATA points in [mm], rasterised.
-
-    A cell is occupied where a DATA point falls or a LINE passes; everything else is
-    free. The grid spans MinPos..MaxPos (and LineMinPos..LineMaxPos) with its origin
-    at the lower-left corner.
-    """
-    where = where or str(path)
-    res = _positive_resolution(f"{where}: resolution (ARIA maps are in mm; set map.resolution in metres)", resolution)
-    lines = path.read_text(errors="replace").splitlines()
-    if not lines or not lines[0].startswith("2D-Map"):
-        raise MapError(f"{where}: first line must start with '2D-Map'")
-    points: list[tuple[float, float]] = []
-    segs: list[tuple[float, float, float, float]] = []
-    bounds: list[tuple[float, float]] = []
-    section = None
-    for n, raw in enumerate(lines[1:], start=2):
-        ln = raw.strip()
-        if not ln:
-            continue
-        if ln in ("DATA", "LINES"):
-            section = ln
-            continue
-        if ":" in ln.split()[0]:
-            section = None
-            key, _, rest = ln.partition(":")
-            if key in ("MinPos", "MaxPos", "LineMinPos", "LineMaxPos"):
-                try:
-                    x, y = (float(v) for v in rest.split()[:2])
-                except ValueError:
-                    raise MapError(f"{where}: line {n}: {key} needs two numbers, got {rest.strip()!r}") from None
-                bounds.append((x, y))
-            continue
-        try:
-            vals = [float(v) for v in ln.split()]
-        except ValueError:
-            raise MapError(f"{where}: line {n}: {ln!r} is not numbers in the {section or 'header'} section") from None
-        if section == "DATA" and len(vals) == 2:
-            points.append((vals[0], vals[1]))
-        elif section == "LINES" and len(vals) == 4:
-            segs.append(tuple(vals))  # type: ignore[arg-type]
-        else:
-            raise MapError(f"{where}: line {n}: {ln!r} does not fit the {section or 'header'} section")
-    pts = np.array(points, float).reshape(-1, 2)
-    seg = np.array(segs, float).reshape(-1, 4)
-    every = np.vstack([pts, seg[:, :2], seg[:, 2:], np.array(bounds, float).reshape(-1, 2)])
-    if every.size == 0:
-        raise MapError(f"{where}: no DATA points and no LINES; nothing to rasterise")
-    res_mm = res * 1000.0
-    lo = every.min(axis=0) - res_mm
-    hi = every.max(axis=0) + res_mm
-    w, h = (np.ceil((hi - lo) / res_mm).astype(int) + 1).tolist()
-    occ = np.zeros((h, w), np.int8)
-    if len(seg):
-        lengths = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
-        n_s = np.maximum(2, np.ceil(lengths / (0.25 * res_mm)).astype(int) + 1)
-        u = np.concatenate([np.linspace(0, 1, k) for k in n_s])
-        owner = np.repeat(np.arange(len(seg)), n_s)
-        s = seg[owner]
-        pts = np.vstack([pts, s[:, :2] + u[:, None] * (s[:, 2:] - s[:, :2])])
-    cells = np.floor((pts - lo) / res_mm).astype(int)
-    occ[cells[:, 1], cells[:, 0]] = OCCUPIED
-    origin = (float(lo[0]) / 1000.0, float(lo[1]) / 1000.0)
-    return OccupancyGrid(occ, res, origin, False, str(path), {"format": "aria", "points": int(len(points)), "lines": int(len(segs))})
 
 
 def load_map_file(path: Path, *, resolution: Any = None, unknown_free: bool = False, origin_xy_m=None, image_opts=None, where: str | None = None) -> OccupancyGrid:

@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from .features import MapFeatures
+
 
 FREE = 0
 OCCUPIED = 100
@@ -49,6 +51,11 @@ class OccupancyGrid:
         origin_xy_m: World position in [m] of the lower-left corner of cell (0, 0).
         unknown_free: Whether unknown/graded cells count as free for planning.
         source: Where the grid came from, for messages and recordings.
+        forbidden: ``(H, W)`` bool or None: cells the robot may not enter though nothing
+            physical is there (forbidden lines and areas, a keepout mask). They block
+            planning (`blocked`), not the simulated world (`solid`).
+        features: The map's annotations (`gaplan_mj.grid.features`): forbidden zones as
+            geometry, named places, simulator boxes.
     """
 
     occupancy: np.ndarray
@@ -57,6 +64,8 @@ class OccupancyGrid:
     unknown_free: bool = False
     source: str = "<memory>"
     meta: dict[str, Any] = field(default_factory=dict, compare=False)
+    forbidden: np.ndarray | None = field(default=None, compare=False)
+    features: MapFeatures = field(default_factory=MapFeatures, compare=False)
 
     @property
     def height(self) -> int:
@@ -76,12 +85,18 @@ class OccupancyGrid:
         return math.hypot(*self.size_m)
 
     @cached_property
-    def blocked(self) -> np.ndarray:
-        """``(H, W)`` bool: cells the robot may not overlap."""
+    def solid(self) -> np.ndarray:
+        """``(H, W)`` bool: cells with something in them (or unknown, unless
+        ``unknown_free``): the walls of the simulated world."""
         occ = self.occupancy
         if self.unknown_free:
             return occ == OCCUPIED
         return occ != FREE
+
+    @cached_property
+    def blocked(self) -> np.ndarray:
+        """``(H, W)`` bool: cells the robot may not overlap: `solid` and `forbidden`."""
+        return self.solid if self.forbidden is None else (self.solid | self.forbidden)
 
     def counts(self) -> dict[str, int]:
         occ = self.occupancy

@@ -30,6 +30,12 @@ TEMPLATES: dict[str, str] = {
     "replanned": "replan {n} from ({x_m:.3f}, {y_m:.3f}) m at t = {t:.2f} s: {remaining_m:.2f} m to the goal",
     "docking": "at the end of the path {distance_m:.3f} m from the goal at t = {t:.2f} s: turning to it and creeping on",
     "false_goal": "the robot believes the goal is reached, but it is truly {distance_m:.3f} m from it",
+    "false_heading": "the robot believes it faces the goal's heading, but it is truly {error_deg:.1f} deg off "
+                     "(tolerance {tolerance_deg:g} deg)",
+    "turning_to_heading": "on the goal at t = {t:.2f} s, {error_deg:.1f} deg off its heading: turning in place",
+    "leg_reached": "leg {n} reached at t = {t:.2f} s, at ({x_m:.3f}, {y_m:.3f}) m by the robot's belief",
+    "leg_planned": "leg {n} planned at t = {t:.2f} s: {length_m:.2f} m",
+    "leg_plan_failed": "leg {n} could not be planned at t = {t:.2f} s ({status}): the mission stops",
 }
 
 

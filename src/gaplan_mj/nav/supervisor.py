@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .control import WHEEL_RADIUS_M, Command, GoalApproach, PathTracker
+from .control import WHEEL_RADIUS_M, Command, GoalApproach, PathTracker, wrap
 from .profile import Limits, profile
 from .estimator import UNMAPPED_WINDOW_S, PoseEstimator
 from .events import Event, event
@@ -26,6 +26,17 @@ from .monitors import OffPath
 DOCK_AFTER_S = 0.5
 #: Seconds at rest the robot waits for the sweeps it relocalises with.
 REST_SWEEPS_WAIT_S = 1.0
+#: Turning in place onto a goal's heading: gain [1/s] and the least rate [rad/s] (the
+#: wheels' PI does not move the robot below a few hundredths).
+TURN_GAIN = 1.5
+TURN_MIN_RADPS = 0.12
+
+
+def turn_rate(err_rad: float, w_max: float) -> float:
+    """The rate [rad/s] to turn in place by ``err_rad``: proportional, at least
+    `TURN_MIN_RADPS`, at most ``w_max``."""
+    w = TURN_GAIN * err_rad
+    return math.copysign(min(w_max, max(TURN_MIN_RADPS, abs(w))), err_rad)
 
 
 class Supervisor:
@@ -38,17 +49,23 @@ class Supervisor:
         replan: ``(pose[, echoes (K, 2)]) -> path (K, 2) | None``, or None.
         clearance_m: ``(x, y) -> [m]`` the body's distance to the walls, for followers
             that regulate their speed by it (rpp).
+        heading_rad: The heading to face at the goal [rad], or None (any); the robot
+            turns in place onto it within ``heading_tol_rad`` once it stands on the goal.
+        events: The list the run's events go to (a mission's legs share one).
     """
 
     def __init__(self, ctrl, goal_xy_m, tolerance_m: float, stop_speed_mps: float, limits: Limits, replan=None,
-                 clearance_m=None):
+                 clearance_m=None, heading_rad: float | None = None, heading_tol_rad: float = math.radians(5.0),
+                 events: list[Event] | None = None):
         self.ctrl, self.lim, self.replan = ctrl, limits, replan
         self.clearance_m = clearance_m
         self.gx, self.gy = float(goal_xy_m[0]), float(goal_xy_m[1])
         self.tol, self.still = tolerance_m, stop_speed_mps
+        self.heading, self.heading_tol = heading_rad, heading_tol_rad
+        self.turning = False
         self.approach = GoalApproach(goal_xy_m)
         self.off_path = OffPath(ctrl.replan_distance)
-        self.events: list[Event] = []
+        self.events: list[Event] = events if events is not None else []
         self.stopping = False
         #: Why the localisation cannot be trusted ("lost", "scales"), if it cannot.
         self.lost: str | None = None
@@ -92,7 +109,9 @@ class Supervisor:
         self.cmd = cmd = f.command(pose, dt_s)
         if f.__class__ is RotationShim and f.active is False:
             self.follower = f.inner  # turned: the shim stands aside for good, and costs no call
-        if self.docking:
+        if self.turning:
+            cmd.v, cmd.w = 0.0, turn_rate(wrap(self.heading - pose[2]), self.lim.w_max)
+        elif self.docking:
             cmd.v, cmd.w = self.approach.command(pose)
         return cmd
 
@@ -117,11 +136,20 @@ class Supervisor:
         if self.stopping and at_rest:
             return self._at_rest(t_s, est, time_scale, on_replan)
         if self.follower.done and not self.stopping:
-            bx, by, _ = est.pose
+            bx, by, bth = est.pose
             d = math.hypot(bx - self.gx, by - self.gy)
             if d <= self.tol and at_rest:
-                self.reached_at_s, self.status = t_s + dt_s, "reached"
-                return False
+                if self.heading is None or abs(wrap(self.heading - bth)) <= self.heading_tol:
+                    self.reached_at_s, self.status = t_s + dt_s, "reached"
+                    return False
+                if not self.turning:
+                    self.turning = True
+                    self.note(event("turning_to_heading", t_s, error_deg=math.degrees(wrap(self.heading - bth))))
+                return True
+            if self.turning:
+                if d <= self.tol:
+                    return True  # still turning
+                self.turning = False  # the turn moved it off the goal: dock again, then turn
             # p_leader stays the report's law to the end: its creeping finish is what
             # Table 4's gains give
             if not at_rest or self.docking or self.ctrl.type == "p_leader":

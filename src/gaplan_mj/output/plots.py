@@ -15,11 +15,12 @@ from ..grid.maps import FREE, OCCUPIED  # noqa: E402
 
 
 def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driven_xy=None, title: str = "",
-             replans=(), unmapped_xyxy_m=()) -> None:
-    """Map, the final population ghosted, the best control polygon, the smoothed path,
-    any paths replanned mid-run ``[(t_s, (K, 2)), ...]``, the driven trajectory if any,
-    boxes the map does not hold ``(K, 4)`` (``faults.obstacles``), start and goal. Axes
-    in metres."""
+             replans=(), unmapped_xyxy_m=(), legs=(), targets=()) -> None:
+    """Map, its forbidden zones (red) and named places, the final population ghosted,
+    the best control polygon, the smoothed path, any paths replanned mid-run
+    ``[(t_s, (K, 2)), ...]``, a mission's later legs ``[(K, 2), ...]`` and its goals
+    ``[(2,), ...]``, the driven trajectory if any, boxes the map does not hold
+    ``(K, 4)`` (``faults.obstacles``, simulator boxes), start and goal. Axes in metres."""
     occ = grid.occupancy
     img = np.full(occ.shape, 0.75)
     img[occ == FREE] = 1.0
@@ -28,6 +29,7 @@ def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driv
     w, h = grid.size_m
     fig, ax = plt.subplots(figsize=(6.4, 6.4 * min(max(h / w, 0.4), 1.6)), dpi=110)
     ax.imshow(img, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(ox, ox + w, oy, oy + h), interpolation="nearest")
+    _zones(ax, grid, (ox, ox + w, oy, oy + h))
     for k, (x0, y0, x1, y1) in enumerate(np.asarray(unmapped_xyxy_m, float).reshape(-1, 4)):
         ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="#e68028", alpha=0.9,
                                    label="not in the map" if k == 0 else None))
@@ -38,6 +40,11 @@ def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driv
         poly = np.vstack([plan.path_xy_m[0], plan.waypoints_xy_m, plan.path_xy_m[-1]])
         ax.plot(poly[:, 0], poly[:, 1], "--", color="#c03cc8", lw=0.8, marker="o", ms=2.5, label="control polygon (best)")
         ax.plot(plan.path_xy_m[:, 0], plan.path_xy_m[:, 1], color="#1e5adc", lw=1.8, label="B-spline path")
+    for k, p in enumerate(legs):
+        ax.plot(p[:, 0], p[:, 1], color="#1e96c8", lw=1.4, label="later legs" if k == 0 else None)
+    for k, g in enumerate(targets[1:] if len(targets) > 1 else ()):
+        ax.plot(*g, "*", color="#d23228", ms=9)
+        ax.annotate(str(k + 2), g, fontsize=7, xytext=(3, 3), textcoords="offset points")
     for k, (t_s, p) in enumerate(replans):
         ax.plot(p[:, 0], p[:, 1], color="#f07814", lw=1.4, label=f"replanned at {t_s:.1f} s" if k < 3 else None)
     if driven_xy is not None and len(driven_xy):
@@ -51,6 +58,21 @@ def plan_png(path: Path, grid, plan, start_xy, goal_xy, population_xy=None, driv
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _zones(ax, grid, extent) -> None:
+    """Forbidden cells as a red wash, forbidden lines and areas outlined, places named."""
+    if grid.forbidden is not None:
+        rgba = np.zeros(grid.forbidden.shape + (4,), float)
+        rgba[grid.forbidden] = (0.85, 0.15, 0.15, 0.45)
+        ax.imshow(rgba, origin="lower", extent=extent, interpolation="nearest")
+        f = grid.features
+        for k, ln in enumerate(list(f.forbidden_lines_m) + [np.vstack([a, a[:1]]) for a in f.forbidden_areas_m]):
+            ax.plot(ln[:, 0], ln[:, 1], color="#d4145a", lw=2.0, ls=(0, (3, 1.5)), label="forbidden (planning only)" if k == 0 else None)
+    for p in grid.features.places:
+        if p.name:
+            ax.plot(*p.xy_m, "s", color="#14787f", ms=3)
+            ax.annotate(p.name, p.xy_m, fontsize=6, color="#14787f", xytext=(3, -8), textcoords="offset points")
 
 
 def convergence_png(path: Path, history: dict, title: str = "") -> None:

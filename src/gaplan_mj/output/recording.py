@@ -141,6 +141,41 @@ class Recorder:
         rec.log("config/scenario", rr.TextDocument(scenario_text, media_type="text/plain"), static=True)
         rec.log("config/resolved", rr.TextDocument(resolved_yaml, media_type="text/plain"), static=True)
 
+    def log_zones(self, targets=()) -> None:
+        """What the map holds beyond walls: its forbidden cells (red, over the top view),
+        forbidden lines and areas (red outlines, on the top view and the 3-D floor), and
+        its named places (labelled; ``targets`` are the run's goals, in order)."""
+        rec, g = self.rec, self.grid
+        if g.forbidden is not None:
+            rgba = np.zeros(g.forbidden.shape + (4,), np.uint8)
+            rgba[g.forbidden] = (220, 40, 40, 110)
+            rec.log("top/forbidden/cells", rr.Image(rgba[::-1].copy(), color_model="RGBA"), static=True)
+            f = g.features
+            lines = list(f.forbidden_lines_m) + [np.vstack([a, a[:1]]) for a in f.forbidden_areas_m]
+            if lines:
+                rec.log("top/forbidden/outlines", rr.LineStrips2D([self.px(ln) for ln in lines], colors=[200, 20, 20], radii=0.7), static=True)
+                rec.log("world/forbidden", rr.LineStrips3D([np.column_stack([ln, np.full(len(ln), 0.005)]) for ln in lines],
+                                                            colors=[200, 20, 20], radii=0.015), static=True)
+        places = [p for p in g.features.places if p.name]
+        if places:
+            xy = np.array([p.xy_m for p in places])
+            rec.log("top/places", rr.Points2D(self.px(xy), radii=2.5, colors=[20, 120, 130], labels=[p.name for p in places]), static=True)
+        if len(targets) > 1:
+            xy = np.array([t.xy_m for t in targets])
+            rec.log("top/goals", rr.Points2D(self.px(xy), radii=4.0, colors=[210, 50, 40],
+                                             labels=[f"goal {i + 1}: {t.describe()}" for i, t in enumerate(targets)]), static=True)
+
+    def log_legs(self, legs) -> None:
+        """A mission's legs after the first, each shown from the moment it was planned:
+        ``[(t_s, path_xy_m (K, 2), goal label), ...]``."""
+        for k, (t_s, path, label) in enumerate(legs):
+            if k == 0:
+                continue  # the first leg is the plan itself
+            self.rec.set_time("sim_time", duration=float(t_s))
+            self.rec.log(f"top/legs/{k + 1}", rr.LineStrips2D([self.px(np.asarray(path))], colors=[30, 150, 200], radii=1.0,
+                                                                labels=[f"leg {k + 1} to {label}"]))
+        self.rec.reset_time()
+
     def log_walls(self, walls_xyxy_m: np.ndarray, height_m: float, unmapped_xyxy_m=()) -> None:
         """The scene's wall boxes; boxes the map does not hold (``faults.obstacles``)
         in orange, in 3-D and on the top view."""

@@ -84,8 +84,39 @@ def sim_section(res) -> dict[str, Any]:
         "realtime_factor": _num(res.realtime_factor, 2),
         "steps": int(res.steps),
         "start_yaw_deg": _num(math.degrees(res.start_yaw_rad), 3),
+        "final_heading_error_deg": _num(res.final_heading_error_deg, 3),
         "events": [str(e) for e in res.events],
     }
+
+
+def leg_sim_section(leg) -> dict[str, Any] | None:
+    """What one leg of a mission did in the simulation (None: it was never driven)."""
+    if leg.path is None:
+        return None
+    return {
+        "reached": leg.status == "reached",
+        "start_time_s": _num(leg.start_s, 4),
+        "reach_time_s": _num(leg.reach_time_s, 4),
+        "duration_s": _num(leg.duration_s, 4),
+        "final_distance_m": _num(leg.final_distance_m, 5),
+        "final_heading_error_deg": _num(leg.heading_error_deg, 3),
+        "collisions": int(leg.collisions),
+        "max_crosstrack_m": _num(leg.max_crosstrack_m, 5),
+        "rms_crosstrack_m": _num(leg.rms_crosstrack_m, 5),
+        "replans": len(leg.replans),
+        "guard_stops": int(leg.guard_stops),
+    }
+
+
+def place_section(target, grid) -> dict[str, Any]:
+    """A start or goal: its cell and world position, and, for a place of the map, its
+    name and heading."""
+    out = {"cell": np.round(grid.world_to_cell_float(target.xy_m), 3).tolist(), "world": np.round(target.xy_m, 4).tolist()}
+    if target.name is not None:
+        out["name"] = target.name
+    if target.heading_rad is not None:
+        out["heading_deg"] = _num(math.degrees(target.heading_rad), 3)
+    return out
 
 
 def dumps(doc: Any, indent: int = 1) -> str:

@@ -19,13 +19,24 @@ from .scene import Scene, build_scene
 SET_DOWN_CLEARANCE_M = 0.25
 
 
+def unmapped_boxes(scn, grid) -> np.ndarray:
+    """``(K, 4)`` boxes ``x0, y0, x1, y1`` [m] in the world but not in the map: the
+    scenario's ``faults.obstacles``, then the map's simulator boxes (ARIA
+    ``Sim.BoxObstacle``, unless ``map.sim_boxes: false``)."""
+    own = np.asarray(scn.faults.obstacles, float).reshape(-1, 4)
+    if not scn.map.sim_boxes:
+        return own
+    return np.vstack([own, grid.features.sim_boxes_xyxy_m()])
+
+
 def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False) -> Scene:
-    """The scene the robot drives in: the map's walls, and the faults that live in the
-    world (the true left wheel, the floor's friction, boxes the map does not hold). A
-    big map's walls are pooled (`gaplan_mj.sim.walls`), unless a viewer shows them."""
+    """The scene the robot drives in: the map's walls (not its forbidden zones: nothing
+    physical is there), and what lives in the world only (the true left wheel, the
+    floor's friction, boxes the map does not hold). A big map's walls are pooled
+    (`gaplan_mj.sim.walls`), unless a viewer shows them."""
     f = scn.faults
     return build_scene(grid, start_xy_m, yaw_rad, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
-                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=f.obstacles,
+                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=unmapped_boxes(scn, grid),
                        pool=False if viewer else None)
 
 

@@ -66,6 +66,10 @@ class SimResult:
     #: ``(t_s, path_xy_m (K, 2))`` for each path driven after a replan.
     replans: list[tuple[float, np.ndarray]] = field(default_factory=list)
     guard_stops: int = 0
+    #: The true heading's error from the goal's [deg] when the goal has one, else None.
+    final_heading_error_deg: float | None = None
+    #: A mission's legs (`gaplan_mj.nav.mission.Leg`), in order; one for a single goal.
+    legs: list = field(default_factory=list)
 
 
 class TickLog:
@@ -102,23 +106,36 @@ class TickLog:
 
 
 class Crosstrack:
-    """The truth's distance from the path, every step: max and RMS [m]."""
+    """The truth's distance from the path, every step: max and RMS [m], over the run
+    and over the current leg of a mission."""
 
     def __init__(self):
         self.sq = 0.0
         self.max = 0.0
         self.n = 0
+        self.leg_max = 0.0
+        self._leg_at = (0.0, 0)  # (sq, n) when the leg began
 
     def add(self, ct_m: float) -> None:
         a = abs(ct_m)
         self.sq += a * a
         self.n += 1
-        if a > self.max:
-            self.max = a
+        if a > self.leg_max:
+            self.leg_max = a
+            if a > self.max:
+                self.max = a
+
+    def new_leg(self) -> None:
+        self.leg_max, self._leg_at = 0.0, (self.sq, self.n)
 
     @property
     def rms(self) -> float:
         return math.sqrt(self.sq / max(self.n, 1))
+
+    @property
+    def leg_rms(self) -> float:
+        sq0, n0 = self._leg_at
+        return math.sqrt(max(self.sq - sq0, 0.0) / max(self.n - n0, 1))
 
 
 class Collisions:

@@ -15,6 +15,7 @@ from ..nav.estimator import PoseEstimator
 from ..nav.events import event
 from ..nav.guard import SonarGuard
 from ..nav.monitors import SlipMonitor
+from ..nav.mission import Goal, Mission, judge
 from ..nav.supervisor import Supervisor
 from ..nav.drive import DriveBase
 from ..nav.profile import PathProfile, limits_from, profile
@@ -28,17 +29,21 @@ DOUBT_V_MPS = 0.05
 DOUBT_W_RADPS = 0.3
 
 
-def start_yaw(scn: Scenario, prof: PathProfile) -> float:
-    """``start_yaw_deg`` if given, else facing along the first 10 cm of the path."""
+def start_yaw(scn: Scenario, prof: PathProfile, start_heading_rad: float | None = None) -> float:
+    """``start_yaw_deg`` if given, else the start place's heading (a dock's), else facing
+    along the first 10 cm of the path."""
     if scn.start_yaw_deg is not None:
         return math.radians(scn.start_yaw_deg)
+    if start_heading_rad is not None:
+        return float(start_heading_rad)
     j = min(len(prof.xy_m) - 1, max(1, int(round(0.1 / prof.ds_m))))
     d = prof.xy_m[j] - prof.xy_m[0]
     return math.atan2(d[1], d[0])
 
 
 def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np.ndarray, *, on_progress=None,
-             viewer: bool = False, scene: Scene | None = None, rng: np.random.Generator | None = None, replan=None) -> SimResult:
+             viewer: bool = False, scene: Scene | None = None, rng: np.random.Generator | None = None, replan=None,
+             mission: Mission | None = None, start_heading_rad: float | None = None) -> SimResult:
     """Run the closed loop until the goal is reached (and the robot nearly still) or
     ``sim.max_time`` passes. ``on_progress(t_s)`` is called about once a simulated second.
 
@@ -49,28 +54,27 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     (or the guard holds it up) it stops — ramping down, never driving on — and
     ``replan((x, y, theta)[, echoes]) -> path (K, 2) | None`` plans again from where it
     believes it is, up to ``controller.max_replans`` times; without a new path the run
-    ends ``not_reached`` where it stopped.
+    ends ``not_reached`` where it stopped. ``mission`` (`gaplan_mj.nav.mission.Mission`):
+    the goals in order, ``goal_xy_m`` first, each next leg planned when one is reached
+    (None: ``goal_xy_m`` alone, any heading). ``start_heading_rad``: the start place's.
     """
     rng = rng if rng is not None else np.random.default_rng(scn.planner.seed)
     c, s = scn.controller, scn.sim
     lim = limits_from(c)
     prof = profile(path_xy_m, lim)
-    yaw0 = start_yaw(scn, prof)
+    yaw0 = start_yaw(scn, prof, start_heading_rad)
+    mission = mission or Mission([Goal(np.asarray(goal_xy_m, float))], None, s.goal_tolerance, math.radians(s.goal_heading_tolerance_deg))
     scene = scene if scene is not None else world_scene(scn, cspace.grid, prof.xy_m[0], yaw0, viewer=viewer)
     plant = Plant(scene)
     dt = plant.dt
     faults = FaultSchedule(scn.faults, dt, rng, cspace)
     est = PoseEstimator((prof.xy_m[0][0], prof.xy_m[0][1], yaw0), c.localisation, c.pose_source, c.heading_source,
                         plant.sonar_mounts, scene.walls_xyxy_m, plant.sonar_range_m, faults.odometry_scales)
-    # The robot aims at half the tolerance by its own belief, so that a little odometry
-    # drift does not leave it outside the tolerance in truth, which is what is judged.
-    sup = Supervisor(c, goal_xy_m, 0.5 * s.goal_tolerance, s.stop_speed, lim, replan, _body_clearance(cspace) if c.type == "rpp" else None)
-    sup.follow(prof)
+    leg_supervisor = LegSupervisors(scn, lim, replan, _body_clearance(cspace) if c.type == "rpp" else None, prof)
+    sup = leg_supervisor(mission.goal)
     drive, slip, track, hits = DriveBase(lim, c, plant.torque_limit_Nm), SlipMonitor(), Crosstrack(), Collisions()
     guard = SonarGuard(plant.sonar_mounts, lim.decel, c.replan_distance) if c.sonar_guard else None
-    n_max = int(math.ceil(s.max_time / dt))
-    every = max(1, int(round(1.0 / (s.log_hz * dt))))
-    log = TickLog(n_max // every + 2)
+    n_max, every, log = _ticks(s, dt)
     v_cap = w_cap = math.inf
     on_replan = guard.reset if guard is not None else _nothing
     fault_steps = faults.steps
@@ -102,18 +106,45 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
                 plant.sync_viewer()
             if plant.touching_walls():
                 sup.note(hits.touch(t, tx, ty))
-            if t >= next_progress:
+            if t >= next_progress and on_progress is not None:
                 next_progress += 1.0
-                if on_progress is not None:
-                    on_progress(t)
+                on_progress(t)
             if not sup.settle(t, dt, wl, wr, est, slip.speed, on_replan):
-                break
+                nxt = mission.advance(t + dt, sup, est.pose, plant.true_pose(), hits.count, track, leg_supervisor)
+                if nxt is None:
+                    break
+                sup = nxt
+                on_replan()
     except KeyboardInterrupt:
         sup.status = "interrupted"
     finally:
         plant.close()
     wall_s = time.perf_counter() - t0
-    return _result(sup, est, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, goal_xy_m, s.goal_tolerance)
+    return _result(sup, est, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission)
+
+
+def _ticks(s, dt_s: float) -> tuple[int, int, TickLog]:
+    """The run's step budget, the steps per sensor tick, and the log for its ticks."""
+    n_max = int(math.ceil(s.max_time / dt_s))
+    every = max(1, int(round(1.0 / (s.log_hz * dt_s))))
+    return n_max, every, TickLog(n_max // every + 2)
+
+
+class LegSupervisors:
+    """Makes the supervisor of each leg with the run's settings: ``(goal, path (K, 2) or
+    None for the first, events list to carry on) -> Supervisor`` following the path."""
+
+    def __init__(self, scn: Scenario, lim, replan, clearance, first: PathProfile):
+        self.c, self.s, self.lim, self.replan, self.clearance, self.first = scn.controller, scn.sim, lim, replan, clearance, first
+
+    def __call__(self, goal: Goal, path_m: np.ndarray | None = None, events=None) -> Supervisor:
+        # The robot aims at half the tolerances by its own belief, so that a little
+        # odometry drift does not leave it outside them in truth, which is what is judged.
+        s = self.s
+        sp = Supervisor(self.c, goal.xy_m, 0.5 * s.goal_tolerance, s.stop_speed, self.lim, self.replan, self.clearance,
+                        goal.heading_rad, 0.5 * math.radians(s.goal_heading_tolerance_deg), events)
+        sp.follow(self.first if path_m is None else profile(path_m, self.lim))
+        return sp
 
 
 def _body_clearance(cspace: CSpace):
@@ -159,29 +190,40 @@ def _sweep(t: float, dt_s: float, sonar: np.ndarray, est: PoseEstimator, slip: S
 
 
 def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, track: Crosstrack, hits: Collisions,
-            prof: PathProfile, yaw0: float, cspace: CSpace, steps: int, wall_s: float, goal_xy_m, tolerance_m: float) -> SimResult:
+            prof: PathProfile, yaw0: float, cspace: CSpace, steps: int, wall_s: float, mission: Mission) -> SimResult:
     sim_t = steps * plant.dt
-    fx, fy, _ = plant.true_pose()
-    final = math.hypot(fx - float(goal_xy_m[0]), fy - float(goal_xy_m[1]))
+    true = plant.true_pose()
+    if not mission.leg.closed:  # interrupted, or out of time: the last leg ends here
+        mission.close(sim_t, sup, true, hits.count, track)
+    driven = [leg for leg in mission.legs[1:] if leg.path is not None]
+    final, heading_err, _ = judge((driven[-1] if driven else mission.legs[0]).goal, true, mission.tol, mission.heading_tol)
     status = sup.status
-    if status == "reached" and final > tolerance_m:
+    if status == "reached" and final > mission.tol:
         status = "not_reached"
         sup.note(event("false_goal", sim_t, distance_m=final))
+    elif status == "reached" and heading_err is not None and abs(heading_err) > math.degrees(mission.heading_tol):
+        status = "not_reached"
+        sup.note(event("false_heading", sim_t, error_deg=heading_err, tolerance_deg=math.degrees(mission.heading_tol)))
     if hits.count > COLLISIONS_LISTED:
         sup.note(event("collisions_total", sim_t, count=hits.count))
     if hits.count and status != "interrupted":
         status = "collision"
+    if len(mission.legs) > 1 and status != "interrupted" and mission.status() != "reached":
+        status = mission.status()  # a mission's is its first failing leg's
     lg = log.freeze()
     pose = est.pose
+    fx, fy = true[0], true[1]
     pose_err = math.hypot(pose[0] - fx, pose[1] - fy)
     used, rejected = est.sonar_counts
+    replans = [r for leg in mission.legs[:-1] for r in leg.replans] + list(sup.replans)
     return SimResult(
-        status=status, reached=status == "reached", reach_time_s=sup.reached_at_s, collisions=hits.count,
-        max_crosstrack_m=track.max, rms_crosstrack_m=track.rms, final_distance_m=final,
+        status=status, reached=status == "reached", reach_time_s=sup.reached_at_s,
+        collisions=hits.count, max_crosstrack_m=track.max, rms_crosstrack_m=track.rms, final_distance_m=final,
         min_time_s=prof.min_time_s, sim_time_s=sim_t, wall_time_s=wall_s, steps=steps,
         min_clearance_m=float(cspace.clearance(lg.true_pose[:, :2]).min()) if log.k else float("nan"),
         odometry_drift_m=math.hypot(est.odom.x - fx, est.odom.y - fy), realtime_factor=sim_t / max(wall_s, 1e-9),
         start_yaw_rad=yaw0, log=lg, events=sup.events, pose_error_m=pose_err, max_pose_error_m=max(log.pose_err_max_m, pose_err),
         wheel_scales=est.wheel_scales, sonar_used=used, sonar_rejected=rejected, relocalisations=est.relocalisations,
-        replans=sup.replans, guard_stops=sup.guard_stops,
+        replans=replans, guard_stops=sum(leg.guard_stops for leg in mission.legs[:-1]) + sup.guard_stops,
+        final_heading_error_deg=heading_err, legs=mission.legs,
     )

@@ -1,9 +1,9 @@
 """Occupancy grid -> MuJoCo scene: floor, light, the walls as static boxes of the world
 body, and the AmigoBot (``models/amigobot.xml``) at the start pose.
 
-Blocked cells are merged into axis-aligned rectangles (greedy maximal rectangles:
-the longest run of a row, grown upwards while the rows below it are blocked too), so
-a map compiles into a few geoms rather than one per cell.
+Solid cells (not forbidden ones: nothing physical is there) are merged into
+axis-aligned rectangles (`gaplan_mj.grid.rectangles`), so a map compiles into a few
+geoms rather than one per cell.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from ..grid.maps import OccupancyGrid
+from ..grid.rectangles import merge_rectangles
 from ..robot import model_path as robot_model_path
 from .walls import PARKED_HALF_M, PARKED_XYZ_M, POOL_MIN_BOXES, initial_slots, reach_m
 
@@ -32,32 +33,6 @@ PARKED_BOX = (PARKED_XYZ_M[0] - PARKED_HALF_M, PARKED_XYZ_M[1] - PARKED_HALF_M, 
 SONAR_0 = "sonar_0"
 #: Name prefixes of the wall geoms (the map's, and boxes it does not hold).
 WALL_PREFIXES = ("wall_", "unmapped_")
-
-
-def merge_rectangles(blocked: np.ndarray) -> np.ndarray:
-    """Cover the True cells of ``blocked (H, W)`` with disjoint rectangles.
-
-    Returns ``(K, 4)`` int ``[x0, y0, x1, y1)`` half-open, in cells. Greedy: for each
-    row, each run of uncovered blocked cells becomes a rectangle that grows over the
-    next rows for as long as the whole run is blocked and uncovered there.
-    """
-    b = np.asarray(blocked, bool)
-    h, w = b.shape
-    covered = np.zeros_like(b)
-    rects = []
-    for y in range(h):
-        row = b[y] & ~covered[y]
-        if not row.any():
-            continue
-        d = np.diff(np.concatenate([[0], row.view(np.int8), [0]]))
-        starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-        for x0, x1 in zip(starts.tolist(), ends.tolist()):
-            y1 = y + 1
-            while y1 < h and b[y1, x0:x1].all() and not covered[y1, x0:x1].any():
-                y1 += 1
-            covered[y:y1, x0:x1] = True
-            rects.append((x0, y, x1, y1))
-    return np.asarray(rects, dtype=np.int64).reshape(-1, 4)
 
 
 @dataclass(frozen=True)
@@ -179,7 +154,7 @@ def build_scene(
     floor.friction = [1.0, 0.005, 0.0001]
     wb.add_light(name="sun", pos=[float(centre[0]), float(centre[1]), 6.0], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL),
                  diffuse=[0.7, 0.7, 0.7], specular=[0.1, 0.1, 0.1], castshadow=0)
-    rects = merge_rectangles(grid.blocked)
+    rects = merge_rectangles(grid.solid)
     h = grid.resolution_m
     xyxy = np.column_stack([lo[0] + rects[:, 0] * h, lo[1] + rects[:, 1] * h, lo[0] + rects[:, 2] * h, lo[1] + rects[:, 3] * h])
     obstacles = np.asarray(obstacles_xyxy_m, float).reshape(-1, 4)
@@ -208,5 +183,5 @@ def build_scene(
         return build_scene(grid, start_xy_m, start_yaw_rad, timestep_s=timestep_s, floor_friction=floor_friction,
                            left_wheel_radius_scale=left_wheel_radius_scale, obstacles_xyxy_m=obstacles_xyxy_m, pool=False)
 
-    return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.blocked.sum()), boxes_xyxy_m=boxes,
+    return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.solid.sum()), boxes_xyxy_m=boxes,
                  pool_slots=slots, rebuild=rebuild)
