@@ -22,6 +22,8 @@ from gaplan_mj.grid.maps import OCCUPIED, OccupancyGrid
 from gaplan_mj.grid.zones import keepout_cells
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
+from gaplan_mj.planner.tangent import shortest_path
+from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
 from gaplan_mj.run import plan_and_drive
 
 WALLS = ["0 0 6000 0", "6000 0 6000 4000", "6000 4000 0 4000", "0 4000 0 0",
@@ -145,6 +147,8 @@ def test_forbidden_line_is_gone_round(tmp_path):
     pb, pr = _plan(scenario(tmp_path, [line]))
     assert pr.feasible
     assert pr.length_m >= DETOUR_LOWER_BOUND_M  # a true bound: round by the upper door
+    ref = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M).length_m
+    assert DETOUR_LOWER_BOUND_M <= ref <= pr.length_m  # the exact forbidden-aware shortest length, beaten by nothing
     assert pr.length_m <= 1.05 * DETOUR_LOWER_BOUND_M + 0.3  # and not a wander
     assert not crosses(pr.path_xy_m, (3.0, 0.3), (3.0, 1.3))
     # nothing physical is there: the scene's walls are the map's alone

@@ -55,6 +55,8 @@ SCALE_RANGE = (0.75, 1.25)
 #: Half the angle [rad] between the rays cast either side of a prediction to tell an
 #: edge of the walls (`SonarEKF.edge_spread`).
 EDGE_RAD = 0.01
+#: A side ray reading its main ray's face to within this [m] sees no edge.
+EDGE_TOL_M = 0.005
 #: Maps with more wall boxes than this cast a sweep through a `WallIndex` (a lab's
 #: dozen is faster cast all at once).
 INDEX_MIN_BOXES = 48
@@ -190,7 +192,7 @@ class SonarEKF(Relocalisation):
         px, py = x + c * mx - s * my, y + s * mx + c * my
         phi = th + ma
         origins = np.column_stack([px, py])
-        side = None
+        side = plane = None
         if sides:
             n = len(phi)
             r3, f3 = self._cast(np.vstack([origins, origins, origins]), np.concatenate([phi, phi - EDGE_RAD, phi + EDGE_RAD]), x, y)
@@ -210,6 +212,13 @@ class SonarEKF(Relocalisation):
         H[:, 1] = np.where(fy, -inv, 0.0)
         H[:, 2] = np.where(fx, (rf * sphi - dpx) * inv, np.where(fy, -(rf * cphi + dpy) * inv, 0.0))
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
+        if sides:
+            # what the side rays would read off the main ray's face, were it the whole wall
+            ps = np.vstack([phi - EDGE_RAD, phi + EDGE_RAD])
+            across_side = np.where(fx, np.cos(ps), np.where(fy, np.sin(ps), 1.0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                plane = np.where(across_side * across > 0.0, rf * across / across_side, np.inf)
+            side = (side, plane)
         return r, face, H, incidence, side
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
@@ -217,23 +226,24 @@ class SonarEKF(Relocalisation):
             return self._index.cast(origins, phi, self.rmax)
         return cast_rays(origins, phi, self._boxes_near(x, y), self.rmax)
 
-    def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray, side_m: np.ndarray | None = None) -> np.ndarray:
-        """``(8,)`` [m] how far each predicted ray ``r`` (`expected` at the estimate,
-        with its incidence) could read otherwise, where it lies at an edge of the walls:
-        0 where rays `EDGE_RAD` to either side read what the face it hits allows at that
-        incidence, else the largest difference (a corner, a gap in a jagged SLAM wall,
-        a wall ending into the open). There the range jumps with the heading and the
+    def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray, side_m=None) -> np.ndarray:
+        """``(8,)`` [m] how far each predicted ray ``r`` (`expected` at the estimate)
+        could read otherwise, where it lies at an edge of the walls: the rays `EDGE_RAD`
+        to either side are cast, and where either reads other than the main ray's face
+        would give it (a corner, a step of a jagged SLAM wall, a wall ending into the
+        open), the largest difference. There the range jumps with the pose and the
         face's Jacobian knows nothing of it: the update counts the spread as noise, so
-        a reading off the far side of the edge cannot wrench the heading (the
-        linorobot lab's longest pair lost the robot so)."""
-        rs = self._expected(None, sides=True)[4] if side_m is None else side_m
+        a reading off the far side of the edge cannot wrench the pose (the linorobot
+        lab's longest pair lost the robot so; AMROffice's hall, by a 4 cm step seen at
+        4 m, drew it 5 cm off). ``side_m``: the side rays' ``(ranges, plane ranges)``,
+        each ``(2, 8)``, if `_expected` has cast them."""
+        rs, plane = self._expected(None, sides=True)[4] if side_m is None else side_m
         rf = np.where(np.isfinite(r), r, self.rmax)
-        jump = np.abs(np.where(np.isfinite(rs), rs, self.rmax) - rf[None]).max(axis=0)
-        # a plane at incidence a moves the range by about r tan(a) d(phi) (at 65 degrees
-        # and 5 m, 11 cm for 0.01 rad): twice that and 2 cm more is not that plane
-        inc = np.minimum(incidence_rad, self.n.max_incidence_rad)  # arccos of a clipped cosine: never NaN
-        allow = 0.02 + 2.0 * rf * np.tan(inc) * EDGE_RAD
-        return np.where(jump > allow, jump, 0.0)
+        got = np.where(np.isfinite(rs), rs, self.rmax)
+        want = np.where(np.isfinite(plane), plane, self.rmax)
+        jump = np.abs(got - want).max(axis=0)
+        # a hit on the same plane reads it to rounding; anything over 5 mm is another face
+        return np.where(np.isfinite(r) & (jump > EDGE_TOL_M), jump, 0.0) * (rf > 0.0)
 
     def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
         """First hits ``(range, face)`` of many rays from near the estimate: through the
