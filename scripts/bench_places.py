@@ -14,6 +14,11 @@ Rows:
 * ``dock_to``: Dock -> each named goal: plan length with the forbidden lines and
   without them, the forbidden-aware shortest length (exact tangent graph, a true lower bound), reach time, collisions,
   final error, replans (the boxes are not in the map: the guard and a replan go round).
+* ``forbidden_changes``: every pair of places whose exact shortest length the forbidden
+  lines change, with gaplan's plans with and without them and the lines each crosses.
+* ``through_boxes``: Outside -> Far Away, whose plan runs into MobileSim's boxes: driven
+  with them in the world (the guard stops, the sonars' echoes are marked, the GA plans
+  round) and without.
 * ``mission``: Dock -> room1 -> room4 -> Dock in one run: each leg's plan, reach time,
   final error (and heading error at the dock).
 """
@@ -41,7 +46,8 @@ OUT = ROOT / "docs" / "results" / "bench_places.json"
 
 
 def scenario(map_path: Path, **keys):
-    raw = {"name": "amroffice", "map": {"file": str(map_path), "resolution": 0.05}, "start": "Dock", **keys}
+    raw = {"name": "amroffice", "map": {"file": str(map_path), "resolution": 0.05}, "start": "Dock"}
+    raw.update(keys)
     return parse_scenario(raw, source=str(map_path.parent / "amroffice.yaml"), base_dir=map_path.parent)
 
 
@@ -76,6 +82,56 @@ def dock_to(map_path: Path, goal: str) -> dict:
     }
 
 
+def crossings(path_xy: np.ndarray, lines_m: np.ndarray) -> int:
+    """How many of the forbidden segments ``(L, 2, 2)`` the polyline ``(K, 2)`` crosses."""
+    p, q = path_xy[:-1], path_xy[1:]
+
+    def side(u, v, w):
+        return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
+
+    return int(sum(np.any((side(p, q, a) != side(p, q, b)) & (side(a, b, p) != side(a, b, q))) for a, b in lines_m))
+
+
+def pairs_changed(map_path: Path, names: list[str]) -> list[dict]:
+    """Every pair of places whose shortest length the forbidden lines change: the exact
+    lengths with and without them, and gaplan's plans (length, forbidden lines crossed)."""
+    out = []
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            pbs, prs = {}, {}
+            for on in (True, False):
+                scn = parse_scenario({"name": "pair", "map": {"file": str(map_path), "resolution": 0.05, "forbidden": on}, "start": a, "goal": b},
+                                     source=str(map_path.parent / "pair.yaml"), base_dir=map_path.parent)
+                pbs[on] = build_problem(scn)
+            ref = {on: reference_m(pbs[on]) for on in (True, False)}
+            if ref[True] - ref[False] < 1e-3:
+                continue
+            lines = pbs[True].grid.features.forbidden_lines_m
+            for on in (True, False):
+                cfg = pbs[on].scenario.planner
+                prs[on] = plan(pbs[on], cfg, np.random.default_rng(cfg.seed), keep_population=False)
+            out.append({"start": a, "goal": b, "reference_m": r(ref[True]), "reference_ignoring_forbidden_m": r(ref[False]),
+                        "plan_length_m": r(prs[True].length_m), "plan_crossings": crossings(prs[True].path_xy_m, lines),
+                        "plan_ignoring_forbidden_m": r(prs[False].length_m),
+                        "plan_ignoring_forbidden_crossings": crossings(prs[False].path_xy_m, lines)})
+            print(json.dumps(out[-1]), flush=True)
+    return out
+
+
+def through_boxes(map_path: Path, start: str, goal: str) -> dict:
+    """An errand whose plan runs into the simulator's boxes (which the map does not
+    hold), driven with them in the world and without."""
+    out = {"start": start, "goal": goal}
+    for on in (True, False):
+        scn = scenario(map_path, start=start, goal=goal, map={"file": str(map_path), "resolution": 0.05, "sim_boxes": on})
+        _, pr, sim = plan_and_drive(scn)
+        out["with_boxes" if on else "without_boxes"] = {
+            "status": sim.status, "plan_length_m": r(pr.length_m), "reach_time_s": r(sim.reach_time_s), "collisions": sim.collisions,
+            "replans": len(sim.replans), "guard_stops": sim.guard_stops, "final_distance_m": r(sim.final_distance_m, 4)}
+    print(json.dumps(out), flush=True)
+    return out
+
+
 def mission(map_path: Path, goals: list[str]) -> dict:
     scn = scenario(map_path, goals=goals)
     _, pr, sim = plan_and_drive(scn)
@@ -104,10 +160,12 @@ def main() -> int:
     for g in goals:
         rows.append(dock_to(a.map, g))
         print(json.dumps(rows[-1]), flush=True)
+    changed = pairs_changed(a.map, [p.name for p in feats.places if p.name])
+    boxes = through_boxes(a.map, "Outside", "Far Away")
     m = mission(a.map, ["room1", "room4", "Dock"])
     print(json.dumps(m), flush=True)
     doc = {"map": a.map.name, "resolution_m": 0.05, "places": feats.names(), "forbidden_lines": int(len(feats.forbidden_lines_m)),
-           "sim_boxes": int(len(feats.sim_boxes_m)), "dock_to": rows, "mission": m}
+           "sim_boxes": int(len(feats.sim_boxes_m)), "dock_to": rows, "forbidden_changes": changed, "through_boxes": boxes, "mission": m}
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(doc, indent=1) + "\n")
     print(f"written {a.out}")

@@ -128,6 +128,15 @@ def test_malformed_cairn_names_its_line(tmp_path, cairn, match):
         load_map_file(p, resolution=0.05)
 
 
+def test_resolution_from_the_map_when_not_given(tmp_path):
+    p = aria_map(tmp_path / "r.map")
+    p.write_text(p.read_text().replace("MinPos: 0 0", "Resolution: 100\nMinPos: 0 0"))
+    g = load_map_file(p, resolution=None)
+    assert g.resolution_m == pytest.approx(0.1) and (g.width, g.height) == (63, 43)
+    with pytest.raises(MapError, match="has no 'Resolution:' line, so set map.resolution"):
+        load_map_file(aria_map(tmp_path / "s.map"), resolution=None)
+
+
 def test_duplicate_place_names_refused(tmp_path):
     p = aria_map(tmp_path / "d.map", ['Goal 1000 800 0 "" ICON "a"', 'Goal 2000 800 0 "" ICON "a"'])
     with pytest.raises(MapError, match=r"place name 'a' is given to more than one cairn \(lines \[4, 5\]\)"):
@@ -151,8 +160,14 @@ def test_forbidden_line_is_gone_round(tmp_path):
     assert DETOUR_LOWER_BOUND_M <= ref <= pr.length_m  # the exact forbidden-aware shortest length, beaten by nothing
     assert pr.length_m <= 1.05 * DETOUR_LOWER_BOUND_M + 0.3  # and not a wander
     assert not crosses(pr.path_xy_m, (3.0, 0.3), (3.0, 1.3))
-    # nothing physical is there: the scene's walls are the map's alone
-    assert pb.grid.forbidden.sum() > 0 and not (pb.grid.solid & pb.grid.forbidden).all()
+    # nothing physical is there: the scene's walls are the map's alone, none in the door
+    from gaplan_mj.sim import world_scene
+
+    assert pb.grid.forbidden.sum() > 0
+    walls = world_scene(pb.scenario, pb.grid, pb.start_xy_m, 0.0).walls_xyxy_m
+    in_door = (walls[:, 0] < 3.05) & (walls[:, 2] > 2.95) & (walls[:, 1] < 1.15) & (walls[:, 3] > 0.45)
+    assert not in_door.any()
+    assert len(walls) == len(world_scene(pb.scenario, load_map_file(tmp_path / "room.map", resolution=0.05), pb.start_xy_m, 0.0).walls_xyxy_m)
     _, free = _plan(scenario(tmp_path, [line], map={"forbidden": False}))
     assert free.length_m < 4.3 and crosses(free.path_xy_m, (3.0, 0.3), (3.0, 1.3))
 
@@ -285,12 +300,14 @@ def test_goal_with_heading_is_faced(tmp_path):
 
 
 def test_mission_in_one_run(tmp_path):
-    cairns = ['Dock 1000 800 0 "" ICON "charger"', 'Goal 5000 800 0 "" ICON "east"', 'Goal 5000 3200 0 "" ICON "north east"']
+    # the upper door is forbidden: the leg back west goes by the lower one
+    cairns = ['Dock 1000 800 0 "" ICON "charger"', 'Goal 5000 800 0 "" ICON "east"', 'Goal 5000 3200 0 "" ICON "north east"',
+              'ForbiddenLine 3000 2700 0 "" ICON "" 3000 2700 3000 3700']
     aria_map(tmp_path / "room.map", cairns)
     (tmp_path / "m.yaml").write_text("map: {file: room.map, resolution: 0.05}\nstart: charger\n"
                                      "goals: [east, 'north east', [1.0, 3.2], home]\nunits: metres\n")
-    summ = tmp_path / "m.json"
-    code = main([str(tmp_path / "m.yaml"), "--summary", str(summ), "--no-rrd", "--quiet"])
+    summ, rrd = tmp_path / "m.json", tmp_path / "m.rrd"
+    code = main([str(tmp_path / "m.yaml"), "--summary", str(summ), "--out", str(rrd), "--quiet"])
     d = json.loads(summ.read_text())
     assert code == 0 and d["status"] == "reached"
     assert [leg["goal"] for leg in d["legs"]] == ["east", "north east", [1.0, 3.2], "home"]
@@ -304,6 +321,13 @@ def test_mission_in_one_run(tmp_path):
     assert d["sim"]["reach_time_s"] == pytest.approx(t)
     assert abs(d["legs"][-1]["sim"]["final_heading_error_deg"]) <= 10.0  # home is the dock: faced
     assert d["goal"]["name"] == "east" and [g.get("name") for g in d["goals"]] == ["east", "north east", None, "home"]
+    assert d["map"]["forbidden_lines"] == 1 and d["map"]["places"] == ["home", "charger", "east", "north east"]
+    # the recording holds the zone, the places, and each later leg from when it was planned
+    from rerun.chunk import RrdReader
+
+    paths = {line.split(" rows=")[0] for line in RrdReader(rrd).store().summary().splitlines()}
+    assert {"/top/forbidden/cells", "/top/forbidden/outlines", "/world/forbidden", "/top/places", "/top/goals"} <= paths
+    assert {"/top/legs/2", "/top/legs/3", "/top/legs/4"} <= paths
 
 
 def test_mission_stops_at_an_unreachable_leg(tmp_path):
