@@ -33,22 +33,12 @@ import numpy as np
 
 from ..exceptions import MapError
 from .features import DOCK_KINDS, GOAL_KINDS, HOME_KINDS, MapFeatures, Place, rectangle_corners
-from .maps import OCCUPIED, OccupancyGrid
+from .maps import OCCUPIED, OccupancyGrid, positive_resolution
 
 BOUND_KEYS = ("MinPos", "MaxPos", "LineMinPos", "LineMaxPos")
 #: Cairn kinds that are rectangles (from/to required).
 RECT_KINDS = ("ForbiddenArea", "Sim.BoxObstacle")
 SIM_BOX = "Sim.BoxObstacle"
-
-
-def _positive_resolution(where: str, value: Any) -> float:
-    try:
-        res = float(value)
-    except (TypeError, ValueError):
-        raise MapError(f"{where}: resolution: {value!r} is not a number; expected metres per cell, e.g. 0.05") from None
-    if not math.isfinite(res) or res <= 0:
-        raise MapError(f"{where}: resolution: {value!r} must be a positive number of metres per cell")
-    return res
 
 
 class _Reader:
@@ -221,7 +211,7 @@ def load_aria(path: Path, resolution: Any, *, where: str | None = None) -> Occup
     r = _read(path, where)
     if resolution is None and r.resolution_mm is None:
         raise MapError(f"{where}: resolution: missing; this ARIA map has no 'Resolution:' line, so set map.resolution in metres, e.g. 0.05")
-    res = _positive_resolution(where, resolution if resolution is not None else r.resolution_mm / 1000.0)
+    res = positive_resolution(where, resolution if resolution is not None else r.resolution_mm / 1000.0)
     feats = read_features(r)
     pts = np.array(r.points, float).reshape(-1, 2)
     seg = np.array(r.segs, float).reshape(-1, 4)

@@ -23,6 +23,7 @@ import yaml
 
 from ..exceptions import MapError
 from .aria import load_aria
+from .maps import positive_resolution as _positive_resolution
 from .maps import FREE, IMAGE_SUFFIXES, MOVINGAI_BLOCKED, MOVINGAI_PASSABLE, OCCUPIED, ROS_DEFAULTS, UNKNOWN, OccupancyGrid
 
 
@@ -103,18 +104,6 @@ def _check_thresholds(where: str, occ: float, free: float) -> None:
         raise MapError(f"{where}: thresholds must lie in [0, 1] (free_thresh={free}, occupied_thresh={occ})")
     if free > occ:
         raise MapError(f"{where}: free_thresh {free} is above occupied_thresh {occ}; expected free_thresh <= occupied_thresh")
-
-
-def _positive_resolution(where: str, value: Any) -> float:
-    if value is None:
-        raise MapError(f"{where}: resolution: missing; give the cell size in metres, e.g. resolution: 0.05")
-    try:
-        res = float(value)
-    except (TypeError, ValueError):
-        raise MapError(f"{where}: resolution: {value!r} is not a number; expected metres per cell, e.g. 0.05") from None
-    if not math.isfinite(res) or res <= 0:
-        raise MapError(f"{where}: resolution: {value!r} must be a positive number of metres per cell")
-    return res
 
 
 def load_ros_yaml(path: Path, *, unknown_free: bool = False) -> OccupancyGrid:

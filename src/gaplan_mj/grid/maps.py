@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import MapError
 from .features import MapFeatures
 
 
@@ -122,4 +123,18 @@ class OccupancyGrid:
         return (np.asarray(xy_m, dtype=float) - np.asarray(self.origin_xy_m)) / self.resolution_m - 0.5
 
 
-# ----------------------------------------------------------------------------- images
+# ----------------------------------------------------------------------------- values
+
+
+def positive_resolution(where: str, value: Any) -> float:
+    """``value`` as a cell size [m]: a positive finite number, else a `MapError` naming
+    ``where``."""
+    if value is None:
+        raise MapError(f"{where}: resolution: missing; give the cell size in metres, e.g. resolution: 0.05")
+    try:
+        res = float(value)
+    except (TypeError, ValueError):
+        raise MapError(f"{where}: resolution: {value!r} is not a number; expected metres per cell, e.g. 0.05") from None
+    if not math.isfinite(res) or res <= 0:
+        raise MapError(f"{where}: resolution: {value!r} must be a positive number of metres per cell")
+    return res
