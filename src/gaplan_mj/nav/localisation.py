@@ -57,6 +57,7 @@ SCALE_RANGE = (0.75, 1.25)
 EDGE_RAD = 0.01
 #: A side ray reading its main ray's face to within this [m] sees no edge.
 EDGE_TOL_M = 0.005
+COS_EDGE, SIN_EDGE = math.cos(EDGE_RAD), math.sin(EDGE_RAD)
 #: Maps with more wall boxes than this cast a sweep through a `WallIndex` (a lab's
 #: dozen is faster cast all at once).
 INDEX_MIN_BOXES = 48
@@ -192,7 +193,7 @@ class SonarEKF(Relocalisation):
         px, py = x + c * mx - s * my, y + s * mx + c * my
         phi = th + ma
         origins = np.column_stack([px, py])
-        side = plane = None
+        side = None
         if sides:
             n = len(phi)
             r3, f3 = self._cast(np.vstack([origins, origins, origins]), np.concatenate([phi, phi - EDGE_RAD, phi + EDGE_RAD]), x, y)
@@ -213,12 +214,13 @@ class SonarEKF(Relocalisation):
         H[:, 2] = np.where(fx, (rf * sphi - dpx) * inv, np.where(fy, -(rf * cphi + dpy) * inv, 0.0))
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         if sides:
-            # what the side rays would read off the main ray's face, were it the whole wall
-            ps = np.vstack([phi - EDGE_RAD, phi + EDGE_RAD])
-            across_side = np.where(fx, np.cos(ps), np.where(fy, np.sin(ps), 1.0))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                plane = np.where(across_side * across > 0.0, rf * across / across_side, np.inf)
-            side = (side, plane)
+            # what the side rays (phi -+ EDGE_RAD) would read off the main ray's face, were
+            # it the whole wall: cos and sin of the side angles by the addition formulas
+            a_side = np.empty((2, len(r)))
+            a_side[0] = np.where(fx, cphi * COS_EDGE + sphi * SIN_EDGE, sphi * COS_EDGE - cphi * SIN_EDGE)
+            a_side[1] = np.where(fx, cphi * COS_EDGE - sphi * SIN_EDGE, sphi * COS_EDGE + cphi * SIN_EDGE)
+            # a side ray parallel to the face, or turned past it, meets no point of it
+            side = (side, (rf * across) / np.where(a_side * across > 1e-12, a_side, np.nan))
         return r, face, H, incidence, side
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
@@ -238,12 +240,11 @@ class SonarEKF(Relocalisation):
         4 m, drew it 5 cm off). ``side_m``: the side rays' ``(ranges, plane ranges)``,
         each ``(2, 8)``, if `_expected` has cast them."""
         rs, plane = self._expected(None, sides=True)[4] if side_m is None else side_m
-        rf = np.where(np.isfinite(r), r, self.rmax)
         got = np.where(np.isfinite(rs), rs, self.rmax)
         want = np.where(np.isfinite(plane), plane, self.rmax)
         jump = np.abs(got - want).max(axis=0)
         # a hit on the same plane reads it to rounding; anything over 5 mm is another face
-        return np.where(np.isfinite(r) & (jump > EDGE_TOL_M), jump, 0.0) * (rf > 0.0)
+        return np.where(jump > EDGE_TOL_M, jump, 0.0)
 
     def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
         """First hits ``(range, face)`` of many rays from near the estimate: through the
