@@ -146,6 +146,11 @@ def test_duplicate_place_names_refused(tmp_path):
 # ------------------------------------------------------------------ forbidden zones
 
 
+def exact_m(pb) -> float:
+    """The exact shortest length of the disc (tangent graph) with the planner's tolerance."""
+    return shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M).length_m
+
+
 def _plan(scn):
     pb = build_problem(scn)
     return pb, plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
@@ -156,8 +161,8 @@ def test_forbidden_line_is_gone_round(tmp_path):
     pb, pr = _plan(scenario(tmp_path, [line]))
     assert pr.feasible
     assert pr.length_m >= DETOUR_LOWER_BOUND_M  # a true bound: round by the upper door
-    ref = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m - THRESHOLD_TOLERANCE_M).length_m
-    assert DETOUR_LOWER_BOUND_M <= ref <= pr.length_m  # the exact forbidden-aware shortest length, beaten by nothing
+    ref = exact_m(pb)
+    assert DETOUR_LOWER_BOUND_M <= ref <= pr.length_m <= 1.01 * ref  # the exact forbidden-aware length: met within 1 %
     assert pr.length_m <= 1.05 * DETOUR_LOWER_BOUND_M + 0.3  # and not a wander
     assert not crosses(pr.path_xy_m, (3.0, 0.3), (3.0, 1.3))
     # nothing physical is there: the scene's walls are the map's alone, none in the door
@@ -177,7 +182,7 @@ def test_rotated_forbidden_area_about_its_pose(tmp_path):
     area = 'ForbiddenArea 3000 800 90 "" ICON "" 2500 600 3500 1000'
     pb, pr = _plan(scenario(tmp_path, [area]))
     np.testing.assert_allclose(pb.grid.features.forbidden_areas_m[0].min(0), [2.8, 0.3], atol=1e-12)
-    assert pr.feasible and pr.length_m >= DETOUR_LOWER_BOUND_M
+    assert pr.feasible and DETOUR_LOWER_BOUND_M <= exact_m(pb) <= pr.length_m <= 1.01 * exact_m(pb)
     assert not crosses(pr.path_xy_m, (3.0, 0.3), (3.0, 1.3))
 
 
@@ -196,7 +201,7 @@ def write_keepout(tmp_path, origin=(-0.5, -0.5), res=0.1, box=(2.8, 0.3, 3.2, 1.
 def test_keepout_mask_is_gone_round(tmp_path):
     write_keepout(tmp_path)
     pb, pr = _plan(scenario(tmp_path, map={"keepout": "keepout.yaml"}))
-    assert pr.feasible and pr.length_m >= DETOUR_LOWER_BOUND_M
+    assert pr.feasible and DETOUR_LOWER_BOUND_M <= exact_m(pb) <= pr.length_m <= 1.01 * exact_m(pb)
     assert not crosses(pr.path_xy_m, (3.0, 0.3), (3.0, 1.3))
     # the mask's 0.1 m cells land on the map's 0.05 m cells: 0.4 x 1.0 m at least
     assert pb.grid.forbidden.sum() * 0.05 ** 2 >= 0.4 * 1.0 - 1e-9
