@@ -348,3 +348,18 @@ def test_mission_stops_at_an_unreachable_leg(tmp_path):
     d = json.loads(summ.read_text())
     assert [leg["status"] for leg in d["legs"]] == ["reached", "no_path", "not_attempted"]
     assert d["status"] == "no_path" and code == 3
+
+
+def test_shipped_mission_scenario():
+    """scenarios/mission_office.yaml, as the README runs it: its map's places and zones,
+    and the first leg planned round the forbidden lower door (through the upper one)."""
+    from conftest import SCENARIOS
+    from gaplan_mj.config import load_scenario
+
+    scn = load_scenario(SCENARIOS / "mission_office.yaml")
+    pb, pr = _plan(scn)
+    f = pb.grid.features
+    assert f.names() == ["home", "charger", "lab", "office", "lounge"] and len(f.sim_boxes_m) == 1
+    assert [t.name for t in pb.targets] == ["lab", "office", "lounge", "home"]
+    assert pb.targets[1].heading_rad == pytest.approx(math.pi) and pb.start_heading_rad == pytest.approx(math.pi / 2)
+    assert pr.feasible and not crosses(pr.path_xy_m, (4.0, 1.0), (4.0, 2.0)) and pr.path_xy_m[:, 1].max() > 5.5
