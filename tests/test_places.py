@@ -363,3 +363,18 @@ def test_shipped_mission_scenario():
     assert [t.name for t in pb.targets] == ["lab", "office", "lounge", "home"]
     assert pb.targets[1].heading_rad == pytest.approx(math.pi) and pb.start_heading_rad == pytest.approx(math.pi / 2)
     assert pr.feasible and not crosses(pr.path_xy_m, (4.0, 1.0), (4.0, 2.0)) and pr.path_xy_m[:, 1].max() > 5.5
+
+
+def test_world_obstacles_is_the_new_home_of_faults_obstacles(tmp_path):
+    from gaplan_mj.sim import world_scene
+    from gaplan_mj.sim.faults import unmapped_boxes
+
+    box = [[2.0, 2.0, 2.4, 2.4]]
+    boxes = {}
+    for key in ("world", "faults"):
+        scn = scenario(tmp_path, **{key: {"obstacles": box}})
+        pb = build_problem(scn)
+        sc = world_scene(scn, pb.grid, pb.start_xy_m, 0.0)
+        g = sc.model.geom("unmapped_0")
+        boxes[key] = (unmapped_boxes(scn, pb.grid).tolist(), g.pos.tolist(), g.size.tolist())
+    assert boxes["world"] == boxes["faults"] and boxes["world"][0] == box

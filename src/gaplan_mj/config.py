@@ -219,6 +219,15 @@ Where = Annotated[
 _TAGS = {"xy", "name"}
 
 
+class WorldConfig(_Strict):
+    """What the simulated world holds beyond the map (the map, the planner and the
+    localisation do not know it)."""
+
+    #: Boxes ``[x_min, y_min, x_max, y_max]`` in world metres whatever ``units`` says: a
+    #: trolley left in the corridor (``faults.obstacles``, their old home, still works).
+    obstacles: list[Box] = []
+
+
 class Scenario(_Strict):
     name: str
     map: MapConfig
@@ -233,6 +242,7 @@ class Scenario(_Strict):
     controller: ControllerConfig = ControllerConfig()
     sim: SimConfig = SimConfig()
     faults: FaultsConfig = FaultsConfig()
+    world: WorldConfig = WorldConfig()
     #: Folder the scenario's relative paths are resolved against (not a YAML key).
     base_dir: str = Field(default=".", exclude=True)
     source: str = Field(default="<memory>", exclude=True)
@@ -259,7 +269,7 @@ class Scenario(_Strict):
 
 _SUBMODELS: dict[str, type[BaseModel]] = {
     "map": MapConfig, "robot": RobotConfig, "planner": PlannerConfig,
-    "controller": ControllerConfig, "sim": SimConfig, "faults": FaultsConfig,
+    "controller": ControllerConfig, "sim": SimConfig, "faults": FaultsConfig, "world": WorldConfig,
 }
 _INTERNAL = {"base_dir", "source"}
 

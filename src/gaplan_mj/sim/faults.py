@@ -21,9 +21,9 @@ SET_DOWN_CLEARANCE_M = 0.25
 
 def unmapped_boxes(scn, grid) -> np.ndarray:
     """``(K, 4)`` boxes ``x0, y0, x1, y1`` [m] in the world but not in the map: the
-    scenario's ``faults.obstacles``, then the map's simulator boxes (ARIA
-    ``Sim.BoxObstacle``, unless ``map.sim_boxes: false``)."""
-    own = np.asarray(scn.faults.obstacles, float).reshape(-1, 4)
+    scenario's ``world.obstacles`` and ``faults.obstacles`` (their old home), then the
+    map's simulator boxes (ARIA ``Sim.BoxObstacle``, unless ``map.sim_boxes: false``)."""
+    own = np.asarray(list(scn.world.obstacles) + list(scn.faults.obstacles), float).reshape(-1, 4)
     if not scn.map.sim_boxes:
         return own
     return np.vstack([own, grid.features.sim_boxes_xyxy_m()])
