@@ -7,13 +7,13 @@ raised here as one `ConfigError` line naming the file, the key and the value.
 from __future__ import annotations
 
 import copy
-import difflib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
+from .config_messages import did_you_mean, format_loc, resolve_value
 from .exceptions import ConfigError
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -215,8 +215,19 @@ Where = Annotated[
     Annotated[tuple[Finite, Finite], Tag("xy")] | Annotated[str, Field(min_length=1), Tag("name")],
     Discriminator(lambda v: "name" if isinstance(v, str) else "xy"),
 ]
-#: Union branch tags, left out of an error's key.
-_TAGS = {"xy", "name"}
+
+
+class WalkerConfig(_Strict):
+    """A person walking a polyline ``path`` [[x, y], ...] (world metres) at ``speed_mps``,
+    from ``start_s``; with ``loop`` back and forth, pausing ``wait_s`` at each end, else
+    once (then standing at the end). Scripted: it ignores the robot."""
+
+    path: Annotated[list[tuple[Finite, Finite]], Field(min_length=2)]
+    speed_mps: Positive = 1.0
+    radius_m: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] = 0.25
+    loop: bool = True
+    start_s: NonNeg = 0.0
+    wait_s: NonNeg = 0.0
 
 
 class WorldConfig(_Strict):
@@ -226,6 +237,7 @@ class WorldConfig(_Strict):
     #: Boxes ``[x_min, y_min, x_max, y_max]`` in world metres whatever ``units`` says: a
     #: trolley left in the corridor (``faults.obstacles``, their old home, still works).
     obstacles: list[Box] = []
+    walkers: list[WalkerConfig] = []
 
 
 class Scenario(_Strict):
@@ -274,16 +286,11 @@ _SUBMODELS: dict[str, type[BaseModel]] = {
 _INTERNAL = {"base_dir", "source"}
 
 
-def _did_you_mean(key: str, options: list[str]) -> str:
-    m = difflib.get_close_matches(key, options, n=1, cutoff=0.6)
-    return f" (did you mean '{m[0]}'?)" if m else f"; valid keys: {', '.join(sorted(options))}"
-
-
 def _check_keys(raw: dict, model: type[BaseModel], where: str, prefix: str) -> None:
     fields = [k for k in model.model_fields if k not in _INTERNAL]
     for key, value in raw.items():
         if not isinstance(key, str) or key not in fields:
-            raise ConfigError(f"{where}: {prefix}{key}: unknown key{_did_you_mean(str(key), fields)}")
+            raise ConfigError(f"{where}: {prefix}{key}: unknown key{did_you_mean(str(key), fields)}")
         if model is Scenario and key in _SUBMODELS and isinstance(value, dict):
             _check_keys(value, _SUBMODELS[key], where, f"{key}.")
         if model is FaultsConfig and key == "push" and isinstance(value, dict):
@@ -311,28 +318,6 @@ def apply_override(raw: dict, assignment: str, where: str = "--set") -> None:
             raise ConfigError(f"{where}: {'.'.join(parts[: i + 1])} is {nxt!r}, not a section; cannot set {key}")
         node = nxt
     node[parts[-1]] = value
-
-
-def _format_loc(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("function-after", "tuple", "list") or part in _TAGS or str(part).startswith("function-"):
-            continue
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-def _resolve_value(raw: dict, loc: tuple) -> Any:
-    node: Any = raw
-    for part in loc:
-        try:
-            node = node[part]
-        except (KeyError, IndexError, TypeError):
-            return None
-    return node
 
 
 def parse_scenario(raw: Any, *, source: str = "<memory>", base_dir: str | Path = ".", overrides: list[str] | tuple = ()) -> Scenario:
@@ -366,12 +351,12 @@ def parse_scenario(raw: Any, *, source: str = "<memory>", base_dir: str | Path =
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = tuple(err.get("loc", ()))
-        key = _format_loc(loc) or "(top level)"
-        value = err.get("input", _resolve_value(raw, loc))
+        key = format_loc(loc) or "(top level)"
+        value = err.get("input", resolve_value(raw, loc))
         msg = err.get("msg", "invalid").replace("Value error, ", "")
         if err.get("type") == "missing" and loc and isinstance(loc[-1], int):
             # a tuple too short (its input is the whole tuple): name it, not its missing slot
-            key = _format_loc(loc[:-1]) or "(top level)"
+            key = format_loc(loc[:-1]) or "(top level)"
             msg = f"too few items: item [{loc[-1]}] is missing"
         shown = repr(value)
         if len(shown) > 60:

@@ -248,6 +248,11 @@ def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.rand
 
             rec.log_sim(sim.log, sonar_poses(scene.model))
             rec.log_replans(sim.replans)
+            if sim.walkers is not None:
+                from .sim.walkers import WALKER_HEIGHT_M
+
+                w = sim.walkers
+                rec.log_walkers(w["t_s"], w["xy_m"], w["radii_m"], WALKER_HEIGHT_M)
             if len(sim.legs) > 1:
                 rec.log_legs([(leg.path[0], leg.path[1], str(leg.goal.label)) for leg in sim.legs if leg.path is not None])
     return status, sim

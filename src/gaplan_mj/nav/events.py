@@ -21,6 +21,7 @@ TEMPLATES: dict[str, str] = {
     "kidnapped": "kidnapped by ({dx_m:g} m, {dy_m:g} m, {dth_deg:g} deg) at t = {t:.2f} s, set down at ({x_m:.3f}, {y_m:.3f}) m",
     "shoved": "shoved with {fx_Ns:g}, {fy_Ns:g} N s at t = {t:.2f} s",
     "collision": "collision with a wall at t = {t:.2f} s, ({x_m:.3f}, {y_m:.3f}) m",
+    "walker_collision": "touched a walker at t = {t:.2f} s (robot standing still: {robot_still})",
     "collisions_total": "... {count} collisions in all",
     "relocalised": "localisation: the sweeps at rest place the robot at ({x_m:.3f}, {y_m:.3f}) m at t = {t:.2f} s",
     "not_found": "localisation: not found within {reach_m:g} m, any heading, standing still at t = {t:.2f} s: stopped",

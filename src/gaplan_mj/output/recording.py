@@ -41,7 +41,7 @@ def blueprint() -> rrb.Blueprint:
     trail_range = rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative())
     top = rrb.Spatial2DView(
         name="Top view (cells)", origin="/top",
-        overrides={"top/trail": rrb.VisibleTimeRanges([trail_range])},
+        overrides={"top/trail": rrb.VisibleTimeRanges([trail_range]), "top/trail_walkers": rrb.VisibleTimeRanges([trail_range])},
     )
     world = rrb.Spatial3DView(name="MuJoCo scene (m)", origin="/world")
     plan_plots = rrb.Vertical(
@@ -310,6 +310,26 @@ class Recorder:
             series[f"plots/sonar/{i}"] = log.sonar_m[:, i]
         for path, values in series.items():
             rr.send_columns(path, indexes=tc, columns=rr.Scalars.columns(scalars=values), recording=rec)
+
+    def log_walkers(self, t_s: np.ndarray, xy_m: np.ndarray, radii_m: np.ndarray, height_m: float) -> None:
+        """People walking, at the log rate: discs on the top view (with the trail's time
+        range), cylinders-as-boxes in 3-D. ``xy_m (N, W, 2)`` [m] at ``t_s (N,)``."""
+        n, w = xy_m.shape[:2]
+        if n == 0 or w == 0:
+            return
+        rec = self.rec
+        tc = [rr.TimeColumn("sim_time", duration=t_s)]
+        rr.send_columns("top/walkers", indexes=tc, columns=rr.Points2D.columns(positions=self.px(xy_m.reshape(-1, 2))).partition([w] * n),
+                        recording=rec)
+        rec.log("top/walkers", rr.Points2D.from_fields(radii=np.asarray(radii_m) / self.grid.resolution_m, colors=[50, 115, 215, 170],
+                                                       labels=[f"walker {i}" for i in range(w)]), static=True)
+        rr.send_columns("top/trail_walkers", indexes=tc, columns=rr.Points2D.columns(positions=self.px(xy_m.reshape(-1, 2))).partition([w] * n),
+                        recording=rec)
+        rec.log("top/trail_walkers", rr.Points2D.from_fields(radii=0.6, colors=[50, 115, 215]), static=True)
+        centres = np.concatenate([xy_m.reshape(-1, 2), np.full((n * w, 1), 0.5 * height_m)], axis=1)
+        rr.send_columns("world/walkers", indexes=tc, columns=rr.Boxes3D.columns(centers=centres).partition([w] * n), recording=rec)
+        half = [[r, r, 0.5 * height_m] for r in np.asarray(radii_m, float)]
+        rec.log("world/walkers", rr.Boxes3D.from_fields(half_sizes=half, colors=[50, 115, 215], fill_mode="solid"), static=True)
 
     def log_replans(self, replans) -> None:
         """Each path planned again mid-run, shown from the moment it was planned.

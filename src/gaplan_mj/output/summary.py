@@ -85,8 +85,16 @@ def sim_section(res) -> dict[str, Any]:
         "steps": int(res.steps),
         "start_yaw_deg": _num(math.degrees(res.start_yaw_rad), 3),
         "final_heading_error_deg": _num(res.final_heading_error_deg, 3),
+        **(_walkers(res.walkers) if res.walkers is not None else {}),
         "events": [str(e) for e in res.events],
     }
+
+
+def _walkers(w: dict) -> dict[str, Any]:
+    """CONTRACT §3's walker fields (with ``world.walkers`` only)."""
+    return {"walker_collisions": int(w["collisions"]), "walker_collisions_robot_still": int(w["collisions_robot_still"]),
+            "min_walker_separation_m": _num(w["min_separation_m"], 4),
+            "time_within_0_45_m_s": _num(w["time_within_s"][0.45], 3), "time_within_1_2_m_s": _num(w["time_within_s"][1.2], 3)}
 
 
 def leg_sim_section(leg) -> dict[str, Any] | None:

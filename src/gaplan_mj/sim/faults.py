@@ -13,6 +13,7 @@ import numpy as np
 from ..nav.events import Event, event
 from .plant import Plant, yaw_of
 from .scene import Scene, build_scene
+from .walkers import Route
 
 #: Where a kidnapper may set the robot down: this far from every wall [m] (the body's
 #: corners reach 0.19 m from the axle centre, turning).
@@ -35,9 +36,10 @@ def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False) 
     floor's friction, boxes the map does not hold). A big map's walls are pooled
     (`gaplan_mj.sim.walls`), unless a viewer shows them."""
     f = scn.faults
+    walkers = [(w.radius_m, tuple(Route(w.path, w.speed_mps, w.start_s, w.wait_s, w.loop).at(0.0))) for w in scn.world.walkers]
     return build_scene(grid, start_xy_m, yaw_rad, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
                        left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=unmapped_boxes(scn, grid),
-                       pool=False if viewer else None)
+                       pool=False if viewer else None, walkers=walkers)
 
 
 def set_down(cspace, x: float, y: float) -> tuple[float, float]:

@@ -70,6 +70,10 @@ class SimResult:
     final_heading_error_deg: float | None = None
     #: A mission's legs (`gaplan_mj.nav.mission.Leg`), in order; one for a single goal.
     legs: list = field(default_factory=list)
+    #: With ``world.walkers``: collisions (the robot moving; and apart, standing still),
+    #: the least edge-to-edge separation [m], the time within each of 0.45 and 1.2 m [s],
+    #: and their positions at the sensor rate (``t_s (N,)``, ``xy_m (N, W, 2)``).
+    walkers: dict | None = None
 
 
 class TickLog:

@@ -22,6 +22,8 @@ from ..nav.profile import PathProfile, limits_from, profile
 from .faults import FaultSchedule, world_scene
 from .log import COLLISIONS_LISTED, Collisions, Crosstrack, SimResult, TickLog
 from .plant import Plant
+from .walkers import Walkers
+from ..nav.control import WHEEL_RADIUS_M
 from .scene import Scene
 
 #: Speed limits while the localisation is in doubt [m/s], [rad/s].
@@ -77,7 +79,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     n_max, every, log = _ticks(s, dt)
     v_cap = w_cap = math.inf
     on_replan = guard.reset if guard is not None else _nothing
-    fault_steps = faults.steps
+    walkers = Walkers(scn.world.walkers, dt, s.stop_speed, WHEEL_RADIUS_M) if scn.world.walkers else None
     if viewer:
         plant.open_viewer()
     t0, step, next_progress = time.perf_counter(), 0, 1.0
@@ -85,23 +87,23 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
         for step in range(n_max):
             t = step * dt
             phl, phr, wl, wr, yaw_rate, tx, ty, tth = plant.read()
-            true = (tx, ty, tth)
-            pose = est.on_step(phl, phr, yaw_rate * dt, true)
+            pose = est.on_step(phl, phr, yaw_rate * dt, (tx, ty, tth))
             cmd = sup.command(pose, dt)
             plant.actuate(*drive(*sup.gate(t, v_cap, w_cap), wl, wr, est.drive_scales, dt))
-            ct_true = sup.truth.locate(tx, ty)[1]
-            track.add(ct_true)
+            track.add(ct_true := sup.truth.locate(tx, ty)[1])
             tick = step % every == 0
-            if step in fault_steps:
+            if walkers is not None:
+                sup.note(walkers.step(step, plant, every * dt if tick else None, wl, wr, tx, ty))
+            if step in faults.steps:
                 for ev in faults.before_step(step, t, plant):
                     sup.note(ev)
             plant.step(sense=tick)
-            if step in fault_steps:
+            if step in faults.steps:
                 faults.after_step(step, plant)
             if tick:
                 sonar = faults.sonar(plant.sonar(), plant.sonar_range_m)
                 v_cap, w_cap = _sweep(t, every * dt, sonar, est, slip, guard, sup, drive.v)
-                log.row(t, true, est.odom.pose, est.pose, sup.follower.reference_xy(), (drive.target_l, drive.target_r), (wl, wr), (phl, phr),
+                log.row(t, (tx, ty, tth), est.odom.pose, est.pose, sup.follower.reference_xy(), (drive.target_l, drive.target_r), (wl, wr), (phl, phr),
                         sonar, ct_true, cmd.heading_err, drive.v, drive.w, plant.gyro_logged())
                 plant.sync_viewer()
             if plant.touching_walls():
@@ -120,7 +122,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     finally:
         plant.close()
     wall_s = time.perf_counter() - t0
-    return _result(sup, est, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission)
+    return _result(sup, est, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission, walkers)
 
 
 def _ticks(s, dt_s: float) -> tuple[int, int, TickLog]:
@@ -190,7 +192,7 @@ def _sweep(t: float, dt_s: float, sonar: np.ndarray, est: PoseEstimator, slip: S
 
 
 def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, track: Crosstrack, hits: Collisions,
-            prof: PathProfile, yaw0: float, cspace: CSpace, steps: int, wall_s: float, mission: Mission) -> SimResult:
+            prof: PathProfile, yaw0: float, cspace: CSpace, steps: int, wall_s: float, mission: Mission, walkers=None) -> SimResult:
     sim_t = steps * plant.dt
     true = plant.true_pose()
     if not mission.leg.closed:  # interrupted, or out of time: the last leg ends here
@@ -206,7 +208,8 @@ def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, tra
         sup.note(event("false_heading", sim_t, error_deg=heading_err, tolerance_deg=math.degrees(mission.heading_tol)))
     if hits.count > COLLISIONS_LISTED:
         sup.note(event("collisions_total", sim_t, count=hits.count))
-    if hits.count and status != "interrupted":
+    walked_into = walkers.collisions if walkers is not None else 0  # not those of a robot standing still
+    if (hits.count or walked_into) and status != "interrupted":
         status = "collision"
     if len(mission.legs) > 1 and status != "interrupted" and mission.status() != "reached":
         status = mission.status()  # a mission's is its first failing leg's
@@ -218,12 +221,21 @@ def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, tra
     replans = [r for leg in mission.legs[:-1] for r in leg.replans] + list(sup.replans)
     return SimResult(
         status=status, reached=status == "reached", reach_time_s=sup.reached_at_s,
-        collisions=hits.count, max_crosstrack_m=track.max, rms_crosstrack_m=track.rms, final_distance_m=final,
+        collisions=hits.count + walked_into, max_crosstrack_m=track.max, rms_crosstrack_m=track.rms, final_distance_m=final,
         min_time_s=prof.min_time_s, sim_time_s=sim_t, wall_time_s=wall_s, steps=steps,
         min_clearance_m=float(cspace.clearance(lg.true_pose[:, :2]).min()) if log.k else float("nan"),
         odometry_drift_m=math.hypot(est.odom.x - fx, est.odom.y - fy), realtime_factor=sim_t / max(wall_s, 1e-9),
         start_yaw_rad=yaw0, log=lg, events=sup.events, pose_error_m=pose_err, max_pose_error_m=max(log.pose_err_max_m, pose_err),
         wheel_scales=est.wheel_scales, sonar_used=used, sonar_rejected=rejected, relocalisations=est.relocalisations,
         replans=replans, guard_stops=sum(leg.guard_stops for leg in mission.legs[:-1]) + sup.guard_stops,
-        final_heading_error_deg=heading_err, legs=mission.legs,
+        final_heading_error_deg=heading_err, legs=mission.legs, walkers=_walker_report(walkers),
     )
+
+
+def _walker_report(walkers: Walkers | None) -> dict | None:
+    if walkers is None:
+        return None
+    return {"collisions": walkers.collisions, "collisions_robot_still": walkers.collisions_stopped,
+            "min_separation_m": walkers.min_separation_m, "time_within_s": dict(walkers.time_within_s),
+            "t_s": np.asarray(walkers.t_log), "xy_m": np.asarray(walkers.xy_log).reshape(len(walkers.t_log), -1, 2),
+            "radii_m": walkers.radii}

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from .scene import WALL_HEIGHT_M, WALL_PREFIXES, Scene, grown
+from .walkers import WALKER_PREFIX
 from .walls import GROWTH, WallPool, reach_m
 
 SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
@@ -74,6 +75,9 @@ class Plant:
         self._g_lo, self._g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
         assert self._g_hi - self._g_lo == wall_geoms.size, "the wall geoms are one run of ids (the world body's, in order)"
         self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
+        walkers = [b for b in range(m.nbody) if m.body(b).name.startswith(WALKER_PREFIX)]
+        self._walker_mocap = np.array([int(m.body_mocapid[b]) for b in walkers], int)
+        self._walker_geoms = {g for g in range(m.ngeom) if m.geom(g).name.startswith(WALKER_PREFIX)}
 
     def _refill(self, x_m: float, y_m: float) -> None:
         """Refill the wall pool at ``(x, y)``; if it has too few slots, recompile the
@@ -156,6 +160,15 @@ class Plant:
                 if lo <= g1 < hi or lo <= g2 < hi:
                     return True
         return False
+
+    def move_walkers(self, xy_m: np.ndarray) -> None:
+        """Put the walkers (mocap bodies, in order) at ``xy_m (W, 2)`` [m]."""
+        self.data.mocap_pos[self._walker_mocap, :2] = xy_m
+
+    def touching_walkers(self) -> bool:
+        """Whether any contact involves a walker's geom."""
+        d, g = self.data, self._walker_geoms
+        return bool(d.ncon) and any(g1 in g or g2 in g for g1, g2 in d.contact.geom.tolist())
 
     def push(self, force_xy_N: tuple[float, float]) -> None:
         """Apply a force on the body from now on (zero to release it)."""

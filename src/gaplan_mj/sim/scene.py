@@ -19,6 +19,7 @@ import numpy as np
 from ..grid.maps import OccupancyGrid
 from ..grid.rectangles import merge_rectangles
 from ..robot import model_path as robot_model_path
+from .walkers import add_walkers
 from .walls import PARKED_HALF_M, PARKED_XYZ_M, POOL_MIN_BOXES, initial_slots, reach_m
 
 WALL_HEIGHT_M = 0.5
@@ -106,6 +107,22 @@ def _place_walls(spec: mujoco.MjSpec, walls_xyxy_m: np.ndarray, obstacles_xyxy_m
     return 0
 
 
+def _wheel_faults(spec: mujoco.MjSpec, floor, floor_friction: float | None, left_wheel_radius_scale: float) -> None:
+    """The floor's friction (slip) and the true left wheel's radius, if they are faulted."""
+    if floor_friction is not None:
+        floor.friction = [float(floor_friction), 0.005, 0.0001]
+        for name in ("left_wheel_collision", "right_wheel_collision"):
+            spec.geom(name).friction = [float(floor_friction), 0.005, 0.0001]
+    if left_wheel_radius_scale != 1.0:
+        g = spec.geom("left_wheel_collision")
+        r = 0.05 * float(left_wheel_radius_scale)
+        g.size = [r, 0.0125, r]
+        # the axle stays where it is, so the body rolls towards the smaller wheel, as a
+        # real robot's would: 0.8 deg at +-5 % (the side sonars, 9 cm up, would meet the
+        # floor beyond their 5 m), 1.6 deg at +-10 % (floor at 3.0-3.3 m), 3.2 deg at
+        # +20 %; at -20 % it rocks onto its anti-tip skid and the right wheel lifts
+
+
 def build_scene(
     grid: OccupancyGrid,
     start_xy_m: np.ndarray,
@@ -116,6 +133,7 @@ def build_scene(
     left_wheel_radius_scale: float = 1.0,
     obstacles_xyxy_m=(),
     pool: bool | None = None,
+    walkers=(),
 ) -> Scene:
     """Compile the map and the robot into one MuJoCo model.
 
@@ -132,6 +150,8 @@ def build_scene(
         pool: Hold only the boxes within the robot's reach, in slots that
             `gaplan_mj.sim.walls.WallPool` refills as it drives (None: for maps of more
             than `POOL_MIN_BOXES` boxes; a viewer wants them all).
+        walkers: ``[(radius_m, (x, y)), ...]``: people (`gaplan_mj.sim.walkers`), as
+            mocap bodies where they start.
     """
     spec = mujoco.MjSpec.from_file(str(robot_model_path()))
     spec.modelname = "gaplan_scene"
@@ -161,27 +181,19 @@ def build_scene(
     boxes = np.vstack([xyxy, obstacles])
     pooled = len(boxes) > POOL_MIN_BOXES if pool is None else bool(pool)
     n_slots = _place_walls(spec, xyxy, obstacles, start_xy_m if pooled else None)
+    if len(walkers):
+        add_walkers(spec, [w[0] for w in walkers], np.array([w[1] for w in walkers], float), WALL_BITS)
     base = spec.body("base")
     base.pos = [float(start_xy_m[0]), float(start_xy_m[1]), 0.05]
     base.quat = [math.cos(0.5 * start_yaw_rad), 0.0, 0.0, math.sin(0.5 * start_yaw_rad)]
-    if floor_friction is not None:
-        floor.friction = [float(floor_friction), 0.005, 0.0001]
-        for name in ("left_wheel_collision", "right_wheel_collision"):
-            spec.geom(name).friction = [float(floor_friction), 0.005, 0.0001]
-    if left_wheel_radius_scale != 1.0:
-        g = spec.geom("left_wheel_collision")
-        r = 0.05 * float(left_wheel_radius_scale)
-        g.size = [r, 0.0125, r]
-        # the axle stays where it is, so the body rolls towards the smaller wheel, as a
-        # real robot's would: 0.8 deg at +-5 % (the side sonars, 9 cm up, would meet the
-        # floor beyond their 5 m), 1.6 deg at +-10 % (floor at 3.0-3.3 m), 3.2 deg at
-        # +20 %; at -20 % it rocks onto its anti-tip skid and the right wheel lifts
+    _wheel_faults(spec, floor, floor_friction, left_wheel_radius_scale)
     model = spec.compile()
     slots = slot_ids(model, n_slots) if pooled else None
 
     def rebuild() -> Scene:
         return build_scene(grid, start_xy_m, start_yaw_rad, timestep_s=timestep_s, floor_friction=floor_friction,
-                           left_wheel_radius_scale=left_wheel_radius_scale, obstacles_xyxy_m=obstacles_xyxy_m, pool=False)
+                           left_wheel_radius_scale=left_wheel_radius_scale, obstacles_xyxy_m=obstacles_xyxy_m, pool=False,
+                           walkers=walkers)
 
     return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.solid.sum()), boxes_xyxy_m=boxes,
                  pool_slots=slots, rebuild=rebuild)

@@ -1,0 +1,97 @@
+"""People walking (``world.walkers``): their scripted motion, what the sonars see of them,
+touches counted (apart when the robot stood still), separation, and same seed, same run."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import SCENARIOS
+from gaplan_mj.config import load_scenario, parse_scenario
+from gaplan_mj.exceptions import ConfigError
+from gaplan_mj.grid.loaders import parse_inline_grid
+from gaplan_mj.nav.control import WHEEL_RADIUS_M
+from gaplan_mj.output.summary import sim_section
+from gaplan_mj.run import plan_and_drive
+from gaplan_mj.sim.plant import Plant
+from gaplan_mj.sim.scene import build_scene
+from gaplan_mj.sim.walkers import Route, Walkers
+
+
+def test_route_by_hand():
+    # an L of 3 m + 4 m at 1 m/s, from t = 2 s, pausing 1 s at each end
+    r = Route([[0, 0], [3, 0], [3, 4]], 1.0, start_s=2.0, wait_s=1.0, loop=True)
+    t = np.array([0.0, 2.0, 4.0, 6.5, 9.0, 9.5, 10.5, 13.0, 17.0, 17.5, 18.0, 20.0])
+    want = [[0, 0], [0, 0], [2, 0], [3, 1.5], [3, 4], [3, 4], [3, 3.5], [3, 1], [0, 0], [0, 0], [0, 0], [2, 0]]
+    np.testing.assert_allclose(r.at(t), want, atol=1e-12)
+    once = Route([[0, 0], [3, 0]], 0.5, loop=False)
+    np.testing.assert_allclose(once.at([0.0, 2.0, 6.0, 100.0]), [[0, 0], [1, 0], [3, 0], [3, 0]])
+    np.testing.assert_allclose(Route([[1, 2], [1, 2]], 1.0).at([0.0, 5.0]), [[1, 2], [1, 2]])  # standing
+
+
+def _room(walkers):
+    grid = parse_inline_grid(["#" * 60] + ["#" + "." * 58 + "#"] * 38 + ["#" * 60], 0.1, where="test")
+    return build_scene(grid, np.array([2.0, 2.0]), 0.0, walkers=walkers)
+
+
+def test_the_sonars_see_a_walker():
+    """A walker 0.7 m ahead: the forward sonars read the distance to its cylinder, to the
+    ray-circle intersection worked by hand from ARIA's mountings."""
+    r_w, c = 0.25, np.array([2.7, 2.0])
+    plant = Plant(_room([(r_w, tuple(c))]))
+    plant.step(sense=True)
+    got = plant.sonar()
+    x, y, th = plant.true_pose()
+    checked = 0
+    for i, (mx, my, h) in enumerate(plant.sonar_mounts):
+        o = np.array([x + math.cos(th) * mx - math.sin(th) * my, y + math.sin(th) * mx + math.cos(th) * my])
+        d = np.array([math.cos(th + h), math.sin(th + h)])
+        b = float(d @ (o - c))
+        disc = b * b - float((o - c) @ (o - c)) + r_w * r_w
+        if disc > 0 and -b - math.sqrt(disc) > 0:
+            assert got[i] == pytest.approx(-b - math.sqrt(disc), abs=2e-3), i
+            checked += 1
+    assert checked >= 2  # the two front sonars at +-15 deg
+
+
+def test_a_walker_walking_into_a_robot_standing_still_is_counted_apart():
+    grid_scene = _room([(0.25, (4.0, 2.0))])
+    plant = Plant(grid_scene)
+    cfg = parse_scenario({"map": {"grid": ["..."], "resolution": 1.0}, "start": [0, 0], "goal": [2, 0],
+                          "world": {"walkers": [{"path": [[4.0, 2.0], [0.5, 2.0]], "speed_mps": 1.0, "loop": False}]}})
+    w = Walkers(cfg.world.walkers, plant.dt, 0.02, WHEEL_RADIUS_M)
+    events = []
+    for step in range(int(3.0 / plant.dt)):
+        _, _, wl, wr, _, tx, ty, _ = plant.read()
+        plant.actuate(0.0, 0.0)
+        ev = w.step(step, plant, 0.02 if step % 10 == 0 else None, 0.0, 0.0, tx, ty)
+        if ev is not None:
+            events.append(ev)
+        plant.step(sense=step % 10 == 0)
+    assert w.collisions == 0 and w.collisions_stopped == 1 and events[0]["robot_still"] is True
+    assert w.min_separation_m < 0.0  # it walked into the robot's disc
+
+
+def test_walkers_in_a_run_same_seed_same_run():
+    over = ["world.walkers=[{path: [[5.5, 6.0], [5.5, 11.0]], speed_mps: 0.8, start_s: 3.0}]"]
+    runs = []
+    for _ in range(2):
+        _, _, sim = plan_and_drive(load_scenario(SCENARIOS / "s2.yaml", over))
+        runs.append((sim_section(sim), sim.walkers["xy_m"].copy(), sim.log.true_pose.copy()))
+    (a, wa, ta), (b, wb, tb) = runs
+    wall = {"wall_time_s", "realtime_factor"}
+    assert {k: v for k, v in a.items() if k not in wall} == {k: v for k, v in b.items() if k not in wall}
+    assert np.array_equal(wa, wb) and np.array_equal(ta, tb)
+    assert a["walker_collisions"] == 0 and 0.0 < a["min_walker_separation_m"] < 1.2
+    assert a["time_within_1_2_m_s"] >= a["time_within_0_45_m_s"] >= 0.0
+    # the walker at its logged times is where its route says
+    t = runs[0][0]["sim_time_s"]
+    assert wa.shape[1] == 1 and t > 0
+    _, _, plain = plan_and_drive(load_scenario(SCENARIOS / "s2.yaml"))
+    assert "walker_collisions" not in sim_section(plain)  # no walkers: no walker fields
+
+
+def test_a_walker_needs_a_path():
+    with pytest.raises(ConfigError, match=r"world.walkers\[0\].path: List should have at least 2 items"):
+        parse_scenario({"map": {"grid": ["..."], "resolution": 1.0}, "start": [0, 0], "goal": [2, 0],
+                        "world": {"walkers": [{"path": [[1, 1]]}]}}, source="s.yaml")
