@@ -95,3 +95,19 @@ def test_a_walker_needs_a_path():
     with pytest.raises(ConfigError, match=r"world.walkers\[0\].path: List should have at least 2 items"):
         parse_scenario({"map": {"grid": ["..."], "resolution": 1.0}, "start": [0, 0], "goal": [2, 0],
                         "world": {"walkers": [{"path": [[1, 1]]}]}}, source="s.yaml")
+
+
+def test_waiting_for_a_person_to_move_on():
+    """A person stands on s2's path until 11 s, then steps off it. Held by the guard from
+    about 7.6 s, the robot gives up after ``controller.wait_s``: at 2 s it replans round
+    them (and again, 43.9 s in all); at 8 s it waits, the person moves on, and it drives
+    on along its path without a replan (27.8 s)."""
+    w = "world.walkers=[{path: [[5.0, 8.31], [6.2, 7.43]], speed_mps: 0.5, start_s: 11.0, loop: false}]"
+    out = {}
+    for wait in (2.0, 8.0):
+        _, _, sim = plan_and_drive(load_scenario(SCENARIOS / "s2.yaml", [w, f"controller.wait_s={wait}"]))
+        assert sim.status == "reached" and sim.walkers["collisions"] == 0
+        out[wait] = sim
+    assert len(out[2.0].replans) >= 1 and out[2.0].guard_stops >= 1
+    assert len(out[8.0].replans) == 0 and out[8.0].guard_stops == 0
+    assert out[8.0].reach_time_s < out[2.0].reach_time_s - 10.0

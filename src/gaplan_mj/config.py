@@ -133,6 +133,9 @@ class ControllerConfig(_Strict):
     max_replans: Annotated[int, Field(ge=0, le=20)] = 3
     # slow down so the robot can always stop before what its front sonars see
     sonar_guard: bool = True
+    #: Held still by the guard this long [s] (something ahead: a person may walk on),
+    #: the robot stops for good and replans round what its sonars saw.
+    wait_s: Positive = 2.0
     # crosstrack/heading PID (gains per README "Controllers")
     kp_crosstrack: NonNeg = 8.0
     ki_crosstrack: NonNeg = 0.5

@@ -61,12 +61,14 @@ def guard_gap(ranges_m, arcs) -> float:
 class SonarGuard:
     """Per sweep: `cap` the speed by the gap ahead, then `judge` whether the robot is
     held up. ``decel_mps2`` is the robot's braking limit; ``replan_distance_m`` scales
-    the off-path rule."""
+    the off-path rule; held still ``wait_s`` (``controller.wait_s``), it gives up: what is
+    ahead did not move on."""
 
-    def __init__(self, sonar_mounts: np.ndarray, decel_mps2: float, replan_distance_m: float):
+    def __init__(self, sonar_mounts: np.ndarray, decel_mps2: float, replan_distance_m: float, wait_s: float = GUARD_STUCK_S):
         self.arcs = guard_arcs(sonar_mounts)
         self.decel = decel_mps2
         self.replan_d = replan_distance_m
+        self.wait_s = float(wait_s)
         #: The gap ahead at the last sweep [m] (inf: nothing seen).
         self.ahead_m = math.inf
         self._held_s = 0.0
@@ -85,7 +87,7 @@ class SonarGuard:
         held = None
         if v_cap_mps < 0.02 and not stopping and not path_done:
             self._held_s += dt_s
-            if self._held_s >= GUARD_STUCK_S:
+            if self._held_s >= self.wait_s:
                 held = f"for {self._held_s:.1f} s"
         else:
             self._held_s = 0.0

@@ -75,7 +75,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     leg_supervisor = LegSupervisors(scn, lim, replan, _body_clearance(cspace) if c.type == "rpp" else None, prof)
     sup = leg_supervisor(mission.goal)
     drive, slip, track, hits = DriveBase(lim, c, plant.torque_limit_Nm), SlipMonitor(), Crosstrack(), Collisions()
-    guard = SonarGuard(plant.sonar_mounts, lim.decel, c.replan_distance) if c.sonar_guard else None
+    guard = SonarGuard(plant.sonar_mounts, lim.decel, c.replan_distance, c.wait_s) if c.sonar_guard else None
     n_max, every, log = _ticks(s, dt)
     v_cap = w_cap = math.inf
     on_replan = guard.reset if guard is not None else _nothing
