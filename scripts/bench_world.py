@@ -56,8 +56,8 @@ def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator)
     return out
 
 
-def run(scen: str, walkers: list[dict]) -> dict:
-    scn = load_scenario(SC / f"{scen}.yaml", [f"world.walkers={json.dumps(walkers)}"] if walkers else [])
+def run(scen: str, walkers: list[dict], extra: list[str] = ()) -> dict:
+    scn = load_scenario(SC / f"{scen}.yaml", ([f"world.walkers={json.dumps(walkers)}"] if walkers else []) + list(extra))
     _, _, sim = plan_and_drive(scn)
     w = sim.walkers or {}
     return {"status": sim.status, "reach_time_s": sim.reach_time_s, "collisions": sim.collisions,
@@ -74,22 +74,23 @@ def main() -> int:
     ap.add_argument("--walkers", default="1,3")
     ap.add_argument("--scenarios", default="s1,s2,s3")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override for every run")
     a = ap.parse_args()
     counts = [int(x) for x in a.walkers.split(",")]
-    doc: dict = {"seeds": a.seeds, "rows": {}}
+    doc: dict = {"seeds": a.seeds, "overrides": a.set, "rows": {}}
     print("| scenario | walkers | success | collision (robot moving) | walked into, standing | not reached | min separation (median) | time within 0.45 m (median) | time lost (median) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for scen in a.scenarios.split(","):
         scn = load_scenario(SC / f"{scen}.yaml")
         pb = build_problem(scn)
         pr = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
-        base = run(scen, [])
+        base = run(scen, [], a.set)
         doc["rows"][f"{scen} 0"] = [base]
         for n in counts:
             rows = []
             for seed in range(a.seeds):
                 rng = np.random.default_rng(1000 * n + seed)
-                rows.append(run(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, rng)))
+                rows.append(run(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, rng), a.set))
             doc["rows"][f"{scen} {n}"] = rows
             k = len(rows)
             ok = [r for r in rows if r["status"] == "reached"]
