@@ -111,3 +111,32 @@ def test_waiting_for_a_person_to_move_on():
     assert len(out[2.0].replans) >= 1 and out[2.0].guard_stops >= 1
     assert len(out[8.0].replans) == 0 and out[8.0].guard_stops == 0
     assert out[8.0].reach_time_s < out[2.0].reach_time_s - 10.0
+
+
+def test_map_error_moves_the_world_not_the_map():
+    """``world.map_error``: the scene's walls are the map's rectangles each shifted by at
+    most ``wall_shift_m`` (the same every time), clutter boxes stand in free space clear
+    of the start and goal, and what the filter knows (``Scene.walls_xyxy_m``) is the map."""
+    from gaplan_mj.planner.problem import build_problem
+    from gaplan_mj.sim import world_scene
+
+    err = "world.map_error={wall_shift_m: 0.03, clutter: 12, seed: 4}"
+    scn = load_scenario(SCENARIOS / "s1.yaml", [err])
+    pb = build_problem(scn)
+    plain = world_scene(load_scenario(SCENARIOS / "s1.yaml"), pb.grid, pb.start_xy_m, 0.0)
+    scenes = [world_scene(scn, pb.grid, pb.start_xy_m, 0.0, keep_clear_xy_m=[pb.goal_xy_m]) for _ in range(2)]
+    a, b = scenes
+    k = len(a.walls_xyxy_m)
+    assert np.array_equal(a.walls_xyxy_m, plain.walls_xyxy_m)  # the filter's map is the map
+    assert np.array_equal(a.boxes_xyxy_m, b.boxes_xyxy_m)  # same seed, same world
+    d = a.boxes_xyxy_m[:k] - plain.walls_xyxy_m
+    assert np.abs(d).max() <= 0.03 and np.abs(d).max() > 0.01
+    np.testing.assert_allclose(d[:, :2], d[:, 2:])  # moved, not resized
+    clutter = a.boxes_xyxy_m[k:]
+    assert len(clutter) == 12
+    side = clutter[:, 2:] - clutter[:, :2]
+    assert np.all((side >= 0.1 - 1e-9) & (side <= 0.3 + 1e-9))
+    centres = 0.5 * (clutter[:, :2] + clutter[:, 2:])
+    for p in (pb.start_xy_m, pb.goal_xy_m):
+        assert np.hypot(*(centres - p).T).min() >= 0.6
+    assert np.all(pb.cspace.clearance(centres) > 0.05)  # none in a wall

@@ -233,6 +233,12 @@ class WalkerConfig(_Strict):
     wait_s: NonNeg = 0.0
 
 
+class MapErrorConfig(_Strict):
+    wall_shift_m: Annotated[float, Field(ge=0.0, le=0.5, allow_inf_nan=False)] = 0.03
+    clutter: Annotated[int, Field(ge=0, le=10000)] = 20
+    seed: int = 0
+
+
 class WorldConfig(_Strict):
     """What the simulated world holds beyond the map (the map, the planner and the
     localisation do not know it)."""
@@ -241,6 +247,9 @@ class WorldConfig(_Strict):
     #: trolley left in the corridor (``faults.obstacles``, their old home, still works).
     obstacles: list[Box] = []
     walkers: list[WalkerConfig] = []
+    #: The scene compiled from a perturbed copy of the map (the planner and the filter
+    #: keep the map): walls shifted, clutter the map never saw.
+    map_error: MapErrorConfig | None = None
 
 
 class Scenario(_Strict):

@@ -211,7 +211,6 @@ def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.rand
     ``(status, sim result or None)``; the summary's ``sim`` is filled in."""
     from .nav.profile import limits_from, profile
     from .sim import simulate, start_yaw, world_scene
-    from .sim.faults import unmapped_boxes
     from .sim.scene import WALL_HEIGHT_M
 
     grid = problem.grid
@@ -219,9 +218,11 @@ def _drive(scn: Scenario, problem: PlanningProblem, pr: PlanResult, rng: np.rand
 
     prof = profile(pr.path_xy_m, limits_from(scn.controller))
     yaw0 = start_yaw(scn, prof, problem.start_heading_rad)
-    scene = world_scene(scn, grid, prof.xy_m[0], yaw0, viewer=opts.viewer)
+    scene = world_scene(scn, grid, prof.xy_m[0], yaw0, viewer=opts.viewer, keep_clear_xy_m=[t.xy_m for t in problem.targets])
     if rec is not None:
-        rec.log_walls(scene.walls_xyxy_m, WALL_HEIGHT_M, unmapped_xyxy_m=unmapped_boxes(scn, grid))
+        # the world's walls (shifted by a map error) and everything the map does not hold
+        k = len(scene.walls_xyxy_m)
+        rec.log_walls(scene.boxes_xyxy_m[:k], WALL_HEIGHT_M, unmapped_xyxy_m=scene.boxes_xyxy_m[k:])
     if opts.export_mjcf is not None:
         opts.export_mjcf.parent.mkdir(parents=True, exist_ok=True)
         opts.export_mjcf.write_text(scene.to_xml())

@@ -13,6 +13,7 @@ import numpy as np
 from ..nav.events import Event, event
 from .plant import Plant, yaw_of
 from .scene import Scene, build_scene
+from . import map_error
 from .walkers import Route
 
 #: Where a kidnapper may set the robot down: this far from every wall [m] (the body's
@@ -30,16 +31,26 @@ def unmapped_boxes(scn, grid) -> np.ndarray:
     return np.vstack([own, grid.features.sim_boxes_xyxy_m()])
 
 
-def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False) -> Scene:
+def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False, keep_clear_xy_m=()) -> Scene:
     """The scene the robot drives in: the map's walls (not its forbidden zones: nothing
-    physical is there), and what lives in the world only (the true left wheel, the
-    floor's friction, boxes the map does not hold). A big map's walls are pooled
-    (`gaplan_mj.sim.walls`), unless a viewer shows them."""
+    physical is there; shifted by ``world.map_error``), and what lives in the world only
+    (the true left wheel, the floor's friction, boxes the map does not hold, people, the
+    map error's clutter, kept clear of the start and ``keep_clear_xy_m``, the goals). A
+    big map's walls are pooled (`gaplan_mj.sim.walls`), unless a viewer shows them."""
     f = scn.faults
     walkers = [(w.radius_m, tuple(Route(w.path, w.speed_mps, w.start_s, w.wait_s, w.loop).at(0.0))) for w in scn.world.walkers]
+    boxes, walls = unmapped_boxes(scn, grid), None
+    me = scn.world.map_error
+    if me is not None:
+        rng = np.random.default_rng(me.seed)
+        keep = np.vstack([np.asarray(start_xy_m, float).reshape(1, 2), np.asarray(keep_clear_xy_m, float).reshape(-1, 2)])
+        boxes = np.vstack([boxes, map_error.clutter(grid, me.clutter, rng, keep)])
+
+        def walls(xyxy):  # a generator of its own on every call: a rebuilt scene gets the same walls
+            return map_error.shifted(xyxy, me.wall_shift_m, np.random.default_rng([me.seed, 1]))
     return build_scene(grid, start_xy_m, yaw_rad, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
-                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=unmapped_boxes(scn, grid),
-                       pool=False if viewer else None, walkers=walkers)
+                       left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=boxes,
+                       pool=False if viewer else None, walkers=walkers, world_walls=walls)
 
 
 def set_down(cspace, x: float, y: float) -> tuple[float, float]:

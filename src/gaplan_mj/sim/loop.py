@@ -66,7 +66,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     prof = profile(path_xy_m, lim)
     yaw0 = start_yaw(scn, prof, start_heading_rad)
     mission = mission or Mission([Goal(np.asarray(goal_xy_m, float))], None, s.goal_tolerance, math.radians(s.goal_heading_tolerance_deg))
-    scene = scene if scene is not None else world_scene(scn, cspace.grid, prof.xy_m[0], yaw0, viewer=viewer)
+    scene = scene or world_scene(scn, cspace.grid, prof.xy_m[0], yaw0, viewer=viewer, keep_clear_xy_m=[g.xy_m for g in mission.goals])
     plant = Plant(scene)
     dt = plant.dt
     faults = FaultSchedule(scn.faults, dt, rng, cspace)

@@ -134,6 +134,7 @@ def build_scene(
     obstacles_xyxy_m=(),
     pool: bool | None = None,
     walkers=(),
+    world_walls: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Scene:
     """Compile the map and the robot into one MuJoCo model.
 
@@ -152,6 +153,9 @@ def build_scene(
             than `POOL_MIN_BOXES` boxes; a viewer wants them all).
         walkers: ``[(radius_m, (x, y)), ...]``: people (`gaplan_mj.sim.walkers`), as
             mocap bodies where they start.
+        world_walls: ``(K, 4) -> (K, 4)``: the world's walls from the map's rectangles
+            (`gaplan_mj.sim.map_error`); ``Scene.walls_xyxy_m`` stays the map's, which
+            is what the filter knows.
     """
     spec = mujoco.MjSpec.from_file(str(robot_model_path()))
     spec.modelname = "gaplan_scene"
@@ -178,9 +182,10 @@ def build_scene(
     h = grid.resolution_m
     xyxy = np.column_stack([lo[0] + rects[:, 0] * h, lo[1] + rects[:, 1] * h, lo[0] + rects[:, 2] * h, lo[1] + rects[:, 3] * h])
     obstacles = np.asarray(obstacles_xyxy_m, float).reshape(-1, 4)
-    boxes = np.vstack([xyxy, obstacles])
+    physical = xyxy if world_walls is None else world_walls(xyxy)
+    boxes = np.vstack([physical, obstacles])
     pooled = len(boxes) > POOL_MIN_BOXES if pool is None else bool(pool)
-    n_slots = _place_walls(spec, xyxy, obstacles, start_xy_m if pooled else None)
+    n_slots = _place_walls(spec, physical, obstacles, start_xy_m if pooled else None)
     if len(walkers):
         add_walkers(spec, [w[0] for w in walkers], np.array([w[1] for w in walkers], float), WALL_BITS)
     base = spec.body("base")
@@ -193,7 +198,7 @@ def build_scene(
     def rebuild() -> Scene:
         return build_scene(grid, start_xy_m, start_yaw_rad, timestep_s=timestep_s, floor_friction=floor_friction,
                            left_wheel_radius_scale=left_wheel_radius_scale, obstacles_xyxy_m=obstacles_xyxy_m, pool=False,
-                           walkers=walkers)
+                           walkers=walkers, world_walls=world_walls)
 
     return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.solid.sum()), boxes_xyxy_m=boxes,
                  pool_slots=slots, rebuild=rebuild)
