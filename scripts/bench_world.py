@@ -36,7 +36,7 @@ OUT = ROOT / "docs" / "results" / "bench_world.json"
 HALF_M = 1.5
 
 
-def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator) -> list[dict]:
+def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator, behaviour: str = "scripted") -> list[dict]:
     """``n`` walkers, each crossing the path as the robot is due at the crossing."""
     prof = profile(path_xy, limits)
     s, t = prof.s_m, prof.t_s
@@ -52,7 +52,7 @@ def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator)
             half -= 0.1
         t_cross = float(t[k]) + rng.uniform(-1.0, 1.0)
         out.append({"path": [(p - half * nrm).round(3).tolist(), (p + half * nrm).round(3).tolist()], "speed_mps": round(float(v), 3),
-                    "radius_m": radius, "loop": False, "start_s": round(max(0.0, t_cross - half / v), 3)})
+                    "radius_m": radius, "loop": False, "start_s": round(max(0.0, t_cross - half / v), 3), "behaviour": behaviour})
     return out
 
 
@@ -74,10 +74,11 @@ def main() -> int:
     ap.add_argument("--walkers", default="1,3")
     ap.add_argument("--scenarios", default="s1,s2,s3")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--behaviour", default="scripted", choices=["scripted", "social_force"])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override for every run")
     a = ap.parse_args()
     counts = [int(x) for x in a.walkers.split(",")]
-    doc: dict = {"seeds": a.seeds, "overrides": a.set, "rows": {}}
+    doc: dict = {"seeds": a.seeds, "behaviour": a.behaviour, "overrides": a.set, "rows": {}}
     print("| scenario | walkers | success | collision (robot moving) | walked into, standing | not reached | min separation (median) | time within 0.45 m (median) | time lost (median) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for scen in a.scenarios.split(","):
@@ -90,7 +91,7 @@ def main() -> int:
             rows = []
             for seed in range(a.seeds):
                 rng = np.random.default_rng(1000 * n + seed)
-                rows.append(run(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, rng), a.set))
+                rows.append(run(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, rng, a.behaviour), a.set))
             doc["rows"][f"{scen} {n}"] = rows
             k = len(rows)
             ok = [r for r in rows if r["status"] == "reached"]

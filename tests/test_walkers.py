@@ -140,3 +140,25 @@ def test_map_error_moves_the_world_not_the_map():
     for p in (pb.start_xy_m, pb.goal_xy_m):
         assert np.hypot(*(centres - p).T).min() >= 0.6
     assert np.all(pb.cspace.clearance(centres) > 0.05)  # none in a wall
+
+
+def test_a_social_force_walker_gives_way_to_a_robot_standing_in_its_route():
+    """The same route through the robot's disc: a scripted walker walks into it, one with
+    Helbing's social force steps round it and is back on its route at the end."""
+    res = {}
+    for behaviour in ("scripted", "social_force"):
+        plant = Plant(_room([(0.25, (4.0, 2.0))]))
+        cfg = parse_scenario({"map": {"grid": ["..."], "resolution": 1.0}, "start": [0, 0], "goal": [2, 0],
+                              "world": {"walkers": [{"path": [[4.0, 2.0], [0.5, 2.02]], "speed_mps": 0.8, "loop": False,
+                                                     "behaviour": behaviour}]}})
+        w = Walkers(cfg.world.walkers, plant.dt, 0.02, WHEEL_RADIUS_M)
+        for step in range(int(8.0 / plant.dt)):
+            _, _, wl, wr, _, tx, ty, _ = plant.read()
+            plant.actuate(0.0, 0.0)
+            w.step(step, plant, 0.02 if step % 10 == 0 else None, 0.0, 0.0, tx, ty)
+            plant.step(sense=step % 10 == 0)
+        res[behaviour] = w
+    assert res["scripted"].collisions_stopped == 1 and res["scripted"].min_separation_m < 0.0
+    social = res["social_force"]
+    assert social.collisions_stopped == 0 and social.min_separation_m > 0.0
+    np.testing.assert_allclose(social.xy_log[-1][0], [0.5, 2.02], atol=0.05)  # back on its route, at its end

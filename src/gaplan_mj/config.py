@@ -231,6 +231,8 @@ class WalkerConfig(_Strict):
     loop: bool = True
     start_s: NonNeg = 0.0
     wait_s: NonNeg = 0.0
+    #: scripted: ignores the robot; social_force: Helbing's model, giving way to it
+    behaviour: Literal["scripted", "social_force"] = "scripted"
 
 
 class MapErrorConfig(_Strict):

@@ -1,5 +1,6 @@
-"""People walking (``world.walkers``): scripted, as MRPB's actors are, so a run is the
-same every time. Each is a MuJoCo mocap body (a cylinder the sonars see and the robot's
+"""People walking (``world.walkers``): scripted, as MRPB's actors are, or (``behaviour:
+social_force``) keeping to their schedule but giving way to the robot; either way a run
+is the same every time. Each is a MuJoCo mocap body (a cylinder the sonars see and the robot's
 body can touch) moved along its polyline every physics step; the map, the planner and
 the filter know nothing of it.
 
@@ -25,6 +26,13 @@ WALKER_HEIGHT_M = 1.7
 #: Separations reported: the time within each [m].
 SEPARATIONS_M = (0.45, 1.2)
 WALKER_PREFIX = "walker_"
+#: Helbing's social force (``behaviour: social_force``), as accelerations: relaxation
+#: time [s], the robot's repulsion [m/s^2] and its range [m] (Helbing & Molnar 1995's
+#: 0.3 m), and how far ahead on its route a walker aims [s].
+SOCIAL_TAU_S = 0.5
+SOCIAL_A_MPS2 = 5.0
+SOCIAL_B_M = 0.3
+SOCIAL_AHEAD_S = 0.5
 ROBOT_RADIUS_M = 0.18
 
 
@@ -88,6 +96,9 @@ class Walkers:
 
     def __init__(self, cfgs, dt_s: float, stop_speed_mps: float, wheel_radius_m: float):
         self.routes = [Route(c.path, c.speed_mps, c.start_s, c.wait_s, c.loop) for c in cfgs]
+        self.social = np.array([c.behaviour == "social_force" for c in cfgs], bool)
+        self._speeds = np.array([c.speed_mps for c in cfgs], float)
+        self._p = self._v = None  # social walkers' own state, from their first step
         self.dt = float(dt_s)
         self._chunk_at, self._chunk = -1, np.zeros((0, len(self.routes), 2))
         self.radii = np.array([c.radius_m for c in cfgs], float)
@@ -120,6 +131,9 @@ class Walkers:
         and at a sensor tick (``tick_s``: its period) measure the separation."""
         t_s = step * self.dt
         xy = self.at_step(step)
+        if self.social.any():
+            xy = xy.copy()
+            xy[self.social] = self._social(t_s, x_m, y_m, xy[self.social])
         plant.move_walkers(xy)
         ev = None
         if plant.touching_walkers():
@@ -128,6 +142,39 @@ class Walkers:
         if tick_s is not None:
             self._tick(t_s, tick_s, x_m, y_m, xy)
         return ev
+
+    def _social(self, t_s: float, x_m: float, y_m: float, scripted_xy: np.ndarray) -> np.ndarray:
+        """Helbing's social force for the walkers that react (``behaviour: social_force``):
+        each is drawn along its own schedule (towards where its route is `SOCIAL_AHEAD_S`
+        ahead, as fast as that needs, at most 1.3 times its speed) and pushed off the
+        robot, ``A exp((r_w + r_robot - d) / B)`` along the line between them and as much
+        again sideways (away from the robot's side: the pure push stalls a walker
+        head-on), relaxing to the wanted velocity in `SOCIAL_TAU_S`. Walls do not push (the routes keep walkers
+        off them; a push can bring one nearer a wall by at most the robot's reach)."""
+        idx = np.flatnonzero(self.social)
+        if self._p is None:
+            self._p, self._v = scripted_xy.copy(), np.zeros_like(scripted_xy)
+        p, v = self._p, self._v
+        target = np.array([self.routes[i].at(t_s + SOCIAL_AHEAD_S) for i in idx])
+        d = target - p
+        dist = np.hypot(d[:, 0], d[:, 1])
+        v0 = self._speeds[idx]
+        want = d / np.maximum(dist, 1e-9)[:, None] * np.minimum(1.3 * v0, dist / SOCIAL_AHEAD_S)[:, None]
+        rel = p - np.array([x_m, y_m])
+        dr = np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-6)
+        push = SOCIAL_A_MPS2 * np.exp((self.radii[idx] + ROBOT_RADIUS_M - dr) / SOCIAL_B_M)
+        n = rel / dr[:, None]
+        # head-on, the push alone stalls a walker against the robot: as people do, it also
+        # steps sideways, away from the side the robot is on (to its right on a tie)
+        side = np.sign(want[:, 0] * n[:, 1] - want[:, 1] * n[:, 0])
+        side[side == 0] = -1.0
+        lateral = side[:, None] * np.column_stack([-want[:, 1], want[:, 0]]) / np.maximum(np.hypot(want[:, 0], want[:, 1]), 1e-9)[:, None]
+        a = (want - v) / SOCIAL_TAU_S + push[:, None] * (n + lateral)
+        v += a * self.dt
+        speed = np.hypot(v[:, 0], v[:, 1])
+        v *= np.minimum(1.0, 1.5 * v0 / np.maximum(speed, 1e-9))[:, None]
+        p += v * self.dt
+        return p
 
     def _touch(self, t_s: float, robot_still: bool) -> Event | None:
         """A new contact episode (`COLLISION_GAP_S` apart) is one collision, counted
