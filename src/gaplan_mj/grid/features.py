@@ -73,6 +73,11 @@ class MapFeatures:
     def has_forbidden(self) -> bool:
         return len(self.forbidden_lines_m) > 0 or len(self.forbidden_areas_m) > 0
 
+    def forbidden_outlines_m(self) -> list[np.ndarray]:
+        """Every forbidden zone as a polyline ``(K, 2)`` [m] to draw: each line, and each
+        area's outline closed on its first corner."""
+        return list(self.forbidden_lines_m) + [np.vstack([a, a[:1]]) for a in self.forbidden_areas_m]
+
     def names(self) -> list[str]:
         """Every name a scenario may use, ``home`` first when the map has one."""
         out = [p.name for p in self.places if p.name]

@@ -107,6 +107,11 @@ class OccupancyGrid:
             "unknown": int(((occ != FREE) & (occ != OCCUPIED)).sum()),
         }
 
+    def contains(self, xy_m) -> bool:
+        """Whether the world point ``(2,)`` [m] lies on the map (its edges included)."""
+        w, lo = np.asarray(xy_m, float), np.asarray(self.origin_xy_m)
+        return bool(np.all(w >= lo) and np.all(w <= lo + np.asarray(self.size_m)))
+
     def cell_to_world(self, cell_xy: np.ndarray) -> np.ndarray:
         """Cell coordinates ``(..., 2)`` (x = column, y = row from the bottom; may be
         fractional) to the world position of the cell centre ``(..., 2)`` in [m]."""

@@ -66,8 +66,7 @@ def _zones(ax, grid, extent) -> None:
         rgba = np.zeros(grid.forbidden.shape + (4,), float)
         rgba[grid.forbidden] = (0.85, 0.15, 0.15, 0.45)
         ax.imshow(rgba, origin="lower", extent=extent, interpolation="nearest")
-        f = grid.features
-        for k, ln in enumerate(list(f.forbidden_lines_m) + [np.vstack([a, a[:1]]) for a in f.forbidden_areas_m]):
+        for k, ln in enumerate(grid.features.forbidden_outlines_m()):
             ax.plot(ln[:, 0], ln[:, 1], color="#d4145a", lw=2.0, ls=(0, (3, 1.5)), label="forbidden (planning only)" if k == 0 else None)
     for p in grid.features.places:
         if p.name:

@@ -150,8 +150,7 @@ class Recorder:
             rgba = np.zeros(g.forbidden.shape + (4,), np.uint8)
             rgba[g.forbidden] = (220, 40, 40, 110)
             rec.log("top/forbidden/cells", rr.Image(rgba[::-1].copy(), color_model="RGBA"), static=True)
-            f = g.features
-            lines = list(f.forbidden_lines_m) + [np.vstack([a, a[:1]]) for a in f.forbidden_areas_m]
+            lines = g.features.forbidden_outlines_m()
             if lines:
                 rec.log("top/forbidden/outlines", rr.LineStrips2D([self.px(ln) for ln in lines], colors=[200, 20, 20], radii=0.7), static=True)
                 rec.log("world/forbidden", rr.LineStrips3D([np.column_stack([ln, np.full(len(ln), 0.005)]) for ln in lines],

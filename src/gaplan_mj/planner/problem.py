@@ -97,9 +97,9 @@ def to_world(scn: Scenario, grid: OccupancyGrid, xy, key: str) -> np.ndarray:
         w = grid.cell_to_world(v)
     else:
         w = v
-    lo = np.asarray(grid.origin_xy_m)
-    hi = lo + np.asarray(grid.size_m)
-    if not (np.all(w >= lo) and np.all(w <= hi)):
+    if not grid.contains(w):
+        lo = np.asarray(grid.origin_xy_m)
+        hi = lo + np.asarray(grid.size_m)
         if scn.units == "cells":
             bound = f"cells x in [0, {grid.width - 1}], y in [0, {grid.height - 1}]"
         else:
@@ -128,8 +128,7 @@ def resolve(scn: Scenario, grid: OccupancyGrid, value, key: str) -> Target:
 
 def _world_checked(scn: Scenario, grid: OccupancyGrid, xy_m, key: str, name: str) -> np.ndarray:
     w = np.asarray(xy_m, float)
-    lo, hi = np.asarray(grid.origin_xy_m), np.asarray(grid.origin_xy_m) + np.asarray(grid.size_m)
-    if not (np.all(w >= lo) and np.all(w <= hi)):
+    if not grid.contains(w):
         raise ConfigError(f"{scn.source}: {key}: place {name!r} at {w.round(3).tolist()} m is outside the map")
     return w
 

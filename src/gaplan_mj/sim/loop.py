@@ -15,7 +15,7 @@ from ..nav.estimator import PoseEstimator
 from ..nav.events import event
 from ..nav.guard import SonarGuard
 from ..nav.monitors import SlipMonitor
-from ..nav.mission import Goal, Mission, judge
+from ..nav.mission import Goal, Mission
 from ..nav.supervisor import Supervisor
 from ..nav.drive import DriveBase
 from ..nav.profile import PathProfile, limits_from, profile
@@ -197,8 +197,10 @@ def _result(sup: Supervisor, est: PoseEstimator, plant: Plant, log: TickLog, tra
     true = plant.true_pose()
     if not mission.leg.closed:  # interrupted, or out of time: the last leg ends here
         mission.close(sim_t, sup, true, hits.count, track)
-    driven = [leg for leg in mission.legs[1:] if leg.path is not None]
-    final, heading_err, _ = judge((driven[-1] if driven else mission.legs[0]).goal, true, mission.tol, mission.heading_tol)
+    # the truth at the last goal driven to, as its leg was judged when it ended (a leg
+    # that could not be planned was never driven)
+    last = [leg for i, leg in enumerate(mission.legs) if i == 0 or leg.path is not None][-1]
+    final, heading_err = last.final_distance_m, last.heading_error_deg
     status = sup.status
     if status == "reached" and final > mission.tol:
         status = "not_reached"

@@ -111,10 +111,6 @@ class Walkers:
         self.t_log: list[float] = []
         self.xy_log: list[np.ndarray] = []
 
-    def positions(self, t_s: float) -> np.ndarray:
-        """``(W, 2)`` [m] where the walkers are at ``t_s``."""
-        return np.array([r.at(t_s) for r in self.routes]).reshape(-1, 2)
-
     def at_step(self, step: int) -> np.ndarray:
         """``(W, 2)`` [m] at physics step ``step``: from positions computed a second at a
         time (a walker is a pure function of time; per step it would cost more than
