@@ -1,8 +1,14 @@
 """People crossing the robot's path as it passes: success, collision and timeout rates,
 separation and the time lost, on s1-s3.
 
-    python scripts/bench_world.py                          # 10 seeds, 1 and 3 walkers
+    python scripts/bench_world.py                          # 10 seeds, 1 and 3 walkers, s1-s3
     python scripts/bench_world.py --seeds 20 --walkers 1,3,5 --out FILE
+    python scripts/bench_world.py --scenarios s1,s2,s3,depot_30m,linorobot_lab --map-error off,on
+
+``--map-error on`` compiles every run's scene (the empty-world run's too) from the map
+perturbed by ``world.map_error``'s defaults (walls shifted up to 3 cm, 20 unmapped
+clutter boxes; seed 0). The 0-walker row is that one empty-world run per scenario,
+from which the time lost is measured.
 
 For each scenario the path is planned once (its own seed) and its minimum-time profile
 says when the robot should be where. Each walker crosses the path at a point drawn
@@ -41,6 +47,7 @@ HALF_M = 1.5
 #: A walker's ends are at least this far from the path [m]: standing there, it leaves
 #: the robot's disc room to pass (0.18 + 0.25 m, and a margin).
 MIN_HALF_M = 0.8
+MAP_ERROR = "world.map_error={wall_shift_m: 0.03, clutter: 20, seed: 0}"
 
 
 def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator, behaviour: str = "scripted") -> list[dict]:
@@ -105,44 +112,63 @@ def run(scen: str, walkers: list[dict], extra: list[str] = ()) -> dict:
             "replans": len(sim.replans), "guard_stops": sim.guard_stops, "walkers": walkers}
 
 
+def row(scen: str, err: str, n: int, rows: list[dict], base: dict) -> str:
+    """One Markdown row of the table: counts over ``rows``, medians of the rest."""
+    k = len(rows)
+    ok = [r for r in rows if r["success"]]
+    lost = [r["reach_time_s"] - base["reach_time_s"] for r in ok if base["reach_time_s"] is not None]
+    clean = sum(r["status"] == "reached" and not r["walker_collisions_robot_still"] for r in rows)
+
+    def med(key, unit="", fmt=".2f"):
+        vals = [r[key] for r in rows if r[key] is not None]
+        return f"{statistics.median(vals):{fmt}}{unit}" if vals else "–"
+
+    def count(test):
+        return f"{sum(bool(test(r)) for r in rows)}/{k}"
+    return (f"| {scen} | {err} | {n} | {len(ok)}/{k} | {clean}/{k} | {count(lambda r: r['avoidable_collisions'] > 0)} | "
+            f"{count(lambda r: r['walker_collisions_unavoidable'] > 0)} | {count(lambda r: r['walker_collisions_robot_still'] > 0)} | "
+            f"{count(lambda r: r['reach_time_s'] is None)} | {count(lambda r: r['collisions'] > r['walker_collisions'])} | "
+            f"{med('min_separation_m', ' m')} | {med('time_within_0_45_s', ' s')} | {med('time_within_1_2_s', ' s')} | "
+            f"{med('waits', '', 'g')} | {med('replans', '', 'g')} | {statistics.median(lost) if lost else math.nan:.1f} s |")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--walkers", default="1,3")
     ap.add_argument("--scenarios", default="s1,s2,s3")
+    ap.add_argument("--map-error", default="off", help="off, on, or off,on: the world as the map, or perturbed")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--behaviour", default="scripted", choices=["scripted", "social_force"])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override for every run")
     ap.add_argument("--workers", type=int, default=2, help="processes (each run is seeded: the rows do not depend on it)")
     a = ap.parse_args()
     pool = ProcessPoolExecutor(a.workers)
-    counts = [int(x) for x in a.walkers.split(",")]
+    counts = [int(x) for x in a.walkers.split(",") if int(x) > 0]
+    errors = a.map_error.split(",")
+    if not set(errors) <= {"off", "on"}:
+        raise SystemExit(f"--map-error: {a.map_error!r}; give off, on, or off,on")
     doc: dict = {"seeds": a.seeds, "behaviour": a.behaviour, "overrides": a.set, "rows": {}}
-    print("| scenario | walkers | success | reached, nothing touched | avoidable collision | touched, too late to stop | "
-          "walked into, standing | not reached | min separation (median) | time within 0.45 m (median) | waits (median) | time lost (median) |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| scenario | map error | walkers | success | reached, nothing touched | avoidable collision | touched, too late to stop | "
+          "walked into, standing | not reached | wall touched | min separation (median) | time within 0.45 m (median) | "
+          "time within 1.2 m (median) | waits (median) | replans (median) | time lost (median) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for scen in a.scenarios.split(","):
         scn = load_scenario(SC / f"{scen}.yaml")
         pb = build_problem(scn)
         pr = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
-        base = run(scen, [], a.set)
-        doc["rows"][f"{scen} 0"] = [base]
-        for n in counts:
-            todo = [(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, np.random.default_rng(1000 * n + seed), a.behaviour), a.set)
-                    for seed in range(a.seeds)]
-            rows = list(pool.map(run_item, todo))
-            doc["rows"][f"{scen} {n}"] = rows
-            k = len(rows)
-            ok = [r for r in rows if r["success"]]
-            lost = [r["reach_time_s"] - base["reach_time_s"] for r in ok if base["reach_time_s"] is not None]
-            seps = [r["min_separation_m"] for r in rows]
-            within = [r["time_within_0_45_s"] for r in rows]
-            clean = sum(r["status"] == "reached" and not r["walker_collisions_robot_still"] for r in rows)
-            print(f"| {scen} | {n} | {len(ok)}/{k} | {clean}/{k} | {sum(r['avoidable_collisions'] > 0 for r in rows)}/{k} | "
-                  f"{sum(r['walker_collisions_unavoidable'] > 0 for r in rows)}/{k} | "
-                  f"{sum(r['walker_collisions_robot_still'] > 0 for r in rows)}/{k} | {sum(r['reach_time_s'] is None for r in rows)}/{k} | "
-                  f"{statistics.median(seps):.2f} m | {statistics.median(within):.2f} s | {statistics.median(r['waits'] for r in rows):g} | "
-                  f"{statistics.median(lost) if lost else math.nan:.1f} s |", flush=True)
+        for err in errors:
+            extra = list(a.set) + ([MAP_ERROR] if err == "on" else [])
+            base = run(scen, [], extra)
+            tag = "" if err == "off" else " map_error"
+            doc["rows"][f"{scen}{tag} 0"] = [base]
+            print(row(scen, err, 0, [base], base), flush=True)
+            for n in counts:
+                todo = [(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, np.random.default_rng(1000 * n + seed), a.behaviour), extra)
+                        for seed in range(a.seeds)]
+                rows = list(pool.map(run_item, todo))
+                doc["rows"][f"{scen}{tag} {n}"] = rows
+                print(row(scen, err, n, rows, base), flush=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(doc, indent=1) + "\n")
     print(f"written {a.out}")

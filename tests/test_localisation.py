@@ -203,6 +203,32 @@ def test_one_or_two_echoes_do_not_make_the_filter_lost():
     assert many.lost_ticks == 1 and many.lost_for == 1
 
 
+def test_a_person_in_front_of_the_walls_does_not_make_the_filter_lost():
+    """Where the filter knows the pose, five sonars reading 0.4 of their walls' range
+    (short by more than `OCCLUDED_M` and below `OCCLUDED_SHARE`) see something in front
+    of them, a person or a box: the beam model's short readings, no evidence against the
+    pose while the other three agree with the map. Ten such sweeps leave it tracking.
+    The same five reading 0.5 m long (through where the walls should be) make it lost
+    at once; and 0.2 m short, as a robot slid 0.2 m towards the walls reads them, too."""
+    from gaplan_mj.nav.localisation import OCCLUDED_M, OCCLUDED_SHARE
+
+    pose = (2.0, 1.0, 0.0)
+    good = sweep(pose)
+    five = [1, 2, 3, 4, 6]
+    assert np.all(good[five] * (1 - 0.4) > OCCLUDED_M) and 0.4 < OCCLUDED_SHARE
+    for name, z5, lost in (("person", 0.4 * good[five], False), ("long", good[five] + 0.5, True), ("slid", good[five] - 0.2, True)):
+        ekf = SonarEKF(pose, MOUNTS, ROOM, TRACK_M)
+        z = good.copy()
+        z[five] = z5
+        ekf.update(z)
+        assert (ekf.lost_for > 0) == lost, name
+        for _ in range(9):
+            ekf.update(z)
+        if not lost:
+            assert ekf.lost_for == 0 and ekf.relocalisations == 0
+            assert ekf.pose == pytest.approx(pose, abs=1e-3)
+
+
 def test_relocalisation_does_not_move_on_a_handful_of_echoes():
     """In a hall with one short wall ahead, only one sonar has an echo. Five sweeps of
     it (5 rays, under RELOC_MIN_RAYS) fit a whole family of poses as well as the truth

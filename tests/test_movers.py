@@ -54,6 +54,31 @@ def test_approach_speed_by_hand():
     assert abs(w.approach[2]) < 1e-9
 
 
+def test_approach_speed_one_transducer_at_a_time():
+    # one sonar every 0.32 s (nan between): a person coming at 1.2 m/s along sonar 2's
+    # axis while the robot drives at it at 0.6 m/s closes 0.55 m between readings,
+    # more than `SAME_THING_M`, yet it is the same thing: 1.2 m/s after two readings
+    from gaplan_mj.nav.movers import SAME_THING_M
+
+    closing = 1.2 + 0.6 * math.cos(math.radians(15))
+    assert closing * 0.32 > SAME_THING_M
+    w = MoverWatch(MOUNTS)
+    for k in range(26):
+        t = 0.02 * k
+        z = np.full(8, np.nan)
+        if k % 16 == 0:
+            z[2] = 3.0 - closing * t
+        w.update(t, z, np.isfinite(z), (0.6 * t, 0.0, 0.0))
+    assert abs(w.approach[2] - 1.2) < 1e-6 and w.moved_recently(0.5)
+    # 2 m/s or more apart per second between readings is another thing, not a rate
+    w = MoverWatch(MOUNTS)
+    for k, r in ((0, 3.0), (16, 2.3)):
+        z = np.full(8, np.nan)
+        z[2] = r
+        w.update(0.02 * k, z, np.isfinite(z), (0.0, 0.0, 0.0))
+    assert np.isnan(w.approach[2])
+
+
 def test_the_rule_yields_ahead_and_drives_on_beside():
     # coming on at 1 m/s 2 m ahead (sonar 2): the robot at 0.5 m/s stops
     # (0.05 + 0.167 m of braking, plus its front, is well short of 2 m)

@@ -20,6 +20,10 @@ class SensorsConfig(Strict):
     sonar_dropout: Rate = 0.01
     specular_from_deg: Annotated[float, Field(ge=0.0, le=90.0, allow_inf_nan=False)] = 50.0
     specular_full_deg: Annotated[float, Field(ge=0.0, le=90.0, allow_inf_nan=False)] = 80.0
+    #: The transducers' firing order, one every 40 ms, repeated (ARCOS's POLLING
+    #: command: up to 16 entries, repeats allowed, a transducer left out never fires);
+    #: 0-based, 0 the left side, 1-4 the front, 5 the right, 6-7 the rear.
+    polling: Annotated[list[Annotated[int, Field(ge=0, le=7)]], Field(min_length=1, max_length=16)] = [0, 1, 2, 3, 4, 5, 6, 7]
     gyro_noise_dps: NonNeg = 0.015
     gyro_bias_dps: NonNeg = 0.05
     gyro_bias_walk_dps: NonNeg = 0.002

@@ -48,6 +48,10 @@ DISTRUST_OFF = 0.2
 #: Sonar noise estimate: residuals kept (about 10 sweeps), and its ceiling [m].
 NOISE_WINDOW = 64
 NOISE_CAP_M = 0.12
+#: An echo this much short of the map's range [m], and below this share of it, is
+#: something in front of the wall, not evidence of a wrong pose (`SonarEKF._keep`).
+OCCLUDED_M = 0.3
+OCCLUDED_SHARE = 0.6
 #: Lost this long [s], or wheel scales outside this range, and the estimate is not
 #: to be driven on.
 LOST_FOR_S = 1.0
@@ -124,7 +128,7 @@ class SonarEKF(Relocalisation):
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
         #: ``(expected, passed)`` of the last 8 readings, for judging whether it is lost
-        self._judged: list[tuple[bool, bool]] = []
+        self._judged: list[tuple[bool, bool, bool]] = []
 
     @property
     def pose(self) -> tuple[float, float, float]:
@@ -274,12 +278,10 @@ class SonarEKF(Relocalisation):
         # nearer", not a wall there
         z = np.where(np.asarray(ranges_m, float) >= self.rmax - 1e-9, -1.0, np.asarray(ranges_m, float))
         fired = np.isfinite(z)  # nan: the transducer did not fire this tick (one at a time)
-        if not fired.all():
-            if not fired.any():
-                self.unmapped = np.zeros(0, int)
-                if self.lost_for:
-                    self.lost_for += 1  # lost time runs on between readings
-                return 0
+        if not fired.any():
+            self.unmapped = np.zeros(0, int)
+            self.lost_for += bool(self.lost_for)  # lost time runs on between readings
+            return 0
         r, face, Hp, inc, side = self._expected(None, sides=True)
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
@@ -288,7 +290,7 @@ class SonarEKF(Relocalisation):
         self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
         if n_expect == 0:
             if not fired.all():  # one at a time: the reading still counts for relocalising and judging
-                self._keep(z, fired, cand=np.zeros(len(z), bool), passed=np.zeros(len(z), bool))
+                self._keep(z, fired, ok, ok)
             return 0
         rf = np.where(seen, r, 0.0)
         nu = z - rf
@@ -315,7 +317,8 @@ class SonarEKF(Relocalisation):
         idx = np.flatnonzero(ok & ~self.distrusted)
         self.used += len(idx)
         self.rejected += n_expect - len(idx)
-        n_expect, n_pass = self._keep(z, fired, cand, ok)
+        # an echo well short of the wall is the beam model's "short" reading (`_keep`)
+        n_expect, n_pass = self._keep(z, fired, cand, ok, near & ~ok & (z < rf - OCCLUDED_M) & (z < OCCLUDED_SHARE * rf))
         if n_expect < JUDGE_MIN_READINGS:
             # in the open, one or two echoes cannot say the filter is lost (nor that it
             # is not): dead reckoning holds, and what passes its gate is used
@@ -355,15 +358,25 @@ class SonarEKF(Relocalisation):
             mad = 1.4826 * statistics.median(self._resid)  # a sort of 64: cheaper than numpy's
             self.sonar_sigma_m = min(max(self.n.sonar_sigma_m, mad), NOISE_CAP_M)
 
-    def _keep(self, z: np.ndarray, fired: np.ndarray, cand: np.ndarray, passed: np.ndarray) -> tuple[int, int]:
+    def _keep(self, z: np.ndarray, fired: np.ndarray, cand: np.ndarray, passed: np.ndarray,
+              occluded: np.ndarray | None = None) -> tuple[int, int]:
         """Store a tick's readings for relocalising, and return ``(expected, passed)``
         over the last 8 readings, which the filter is judged on: a whole sweep where all
-        fire at once, the last cycle where they fire one at a time."""
+        fire at once, the last cycle where they fire one at a time.
+
+        ``occluded``: readings well short of the map's, something unmapped in front of
+        the wall (a person, a box), which says nothing of the pose: not expected while
+        `JUDGE_MIN_READINGS` others pass (a kidnapped robot's few pass). "Well short" is
+        beyond a pose error still corrected: sliding on ice reads walls a dm nearer."""
         self._sweeps.append((self.pose, z.copy()))
         self._trim_sweeps()
-        self._judged.extend(zip(cand[fired].tolist(), passed[fired].tolist()))
+        occ = np.zeros(len(z), bool) if occluded is None else occluded
+        self._judged.extend(zip(cand[fired].tolist(), passed[fired].tolist(), occ[fired].tolist()))
         del self._judged[:-len(z)]
-        return sum(e for e, _ in self._judged), sum(p for _, p in self._judged)
+        n_expect, n_pass = sum(e for e, _, _ in self._judged), sum(p for _, p, _ in self._judged)
+        if n_pass >= JUDGE_MIN_READINGS:
+            n_expect -= sum(o for _, _, o in self._judged)
+        return n_expect, n_pass
 
     def _joint_gate(self, idx, nu, Sd, Hp, R, PHt, S):
         """The readings ``idx`` that passed their own gates and also agree together,

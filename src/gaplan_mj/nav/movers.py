@@ -29,8 +29,12 @@ import numpy as np
 from .events import Event, event
 from .raycast import to_world
 
-#: Two readings of a sonar are of the same thing if they differ by less than this [m].
+#: Two readings of a sonar are of the same thing if they differ by less than this [m],
+#: or, further apart in time, by less than this speed [m/s] times the time between them:
+#: one transducer at a time reads every 0.32 s, in which a person walking at 1.2 m/s
+#: towards a robot at 0.6 m/s closes 0.58 m.
 SAME_THING_M = 0.3
+SAME_THING_MPS = 2.0
 #: The rate is the least-squares slope of a sonar's readings of one thing over this
 #: window [s], once they span `RATE_MIN_SPAN_S` (at 50 Hz, 2 cm of noise is then
 #: ~0.04 m/s; one sonar firing every 0.32 s gives two readings in it).
@@ -87,9 +91,9 @@ class MoverWatch:
         self.mx, self.my = m[:, 0].copy(), m[:, 1].copy()
         self.ux, self.uy = np.cos(m[:, 2]), np.sin(m[:, 2])
         n = len(m)
-        #: per sonar, ``(t [s], range less the static motion since the first [m])`` of
-        #: the thing it sees now, over the last `RATE_WINDOW_S`
-        self._hist: list[deque[tuple[float, float]]] = [deque() for _ in range(n)]
+        #: per sonar, ``(t [s], range less the static motion since the first [m], range
+        #: [m])`` of the thing it sees now, over the last `RATE_WINDOW_S`
+        self._hist: list[deque[tuple[float, float, float]]] = [deque() for _ in range(n)]
         self._static_m = np.zeros(n)
         #: ``(8,)`` approach speed [m/s] of what each sonar last saw unmapped (nan: none).
         self.approach = np.full(n, np.nan)
@@ -119,12 +123,12 @@ class MoverWatch:
         moving = []
         for i in np.flatnonzero(new).tolist():
             h = self._hist[i]
-            if h and abs(r[i] - h[-1][1]) >= SAME_THING_M:
+            if h and abs(r[i] - h[-1][2]) >= max(SAME_THING_M, SAME_THING_MPS * (t_s - h[-1][0])):
                 h.clear()  # another thing
             # the static part is taken off each reading as it comes (the robot's speed
             # changes within the window): what is left is the thing's own approach
             self._static_m[i] = (self._static_m[i] if h else 0.0) - (self.ux[i] * vox[i] + self.uy[i] * voy[i]) * (t_s - (h[-1][0] if h else t_s))
-            h.append((t_s, r[i] - self._static_m[i]))
+            h.append((t_s, r[i] - self._static_m[i], r[i]))
             while t_s - h[0][0] > RATE_WINDOW_S:
                 h.popleft()
             self.point_xy[i] = (self.mx[i] + r[i] * self.ux[i], self.my[i] + r[i] * self.uy[i])

@@ -60,7 +60,10 @@ class SonarModel:
         self.boxes = np.asarray(boxes_xyxy_m, float).reshape(-1, 4)
         self.rmax = float(range_m)
         self.period = SONAR_PERIOD_S
-        self._next = 0  # the next transducer to fire, and how many have fired
+        #: the firing order (``robot.sensors.polling``), the next place in it, and how
+        #: many have fired
+        self._seq = np.asarray(cfg.polling, int)
+        self._next = 0
         self._fired = 0
         #: ``(8,)`` the latest reading of each transducer [m] (-1: no echo, or none yet).
         self.held = np.full(self.n, -1.0)
@@ -77,11 +80,11 @@ class SonarModel:
             return raw.copy()
         due = int(math.floor(t_s / self.period + 1e-9)) + 1  # fires at 0, period, 2 period, ...
         out = np.full(self.n, np.nan)
-        k = min(due - self._fired, self.n)
+        k = min(due - self._fired, len(self._seq))
         if k <= 0:
             return out
-        idx = (self._next + np.arange(k)) % self.n
-        self._next = int((self._next + k) % self.n)
+        idx = self._seq[(self._next + np.arange(k)) % len(self._seq)]
+        self._next = int((self._next + k) % len(self._seq))
         self._fired = due
         out[idx] = self._corrupt(idx, raw[idx], pose)
         return out
