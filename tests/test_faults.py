@@ -58,14 +58,15 @@ def test_localisation_learns_the_wrong_wheel_and_odometry_alone_does_not():
 
 
 def test_thrown_off_the_path_it_replans_and_reaches():
-    r = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])
+    r = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.5]}"])
     # thrown towards the partition, it is either more than replan_distance off the path
-    # or held by the sonar guard well off it
+    # or held by the sonar guard well off it (at -4 N s it now stays within 0.26 m of
+    # the path and steers back without replanning)
     assert any(e.kind == "left_path" or (e.kind == "guard_stop" and "off its path" in e["held"]) for e in r.events)
     assert len(r.replans) >= 1 and r.status == "reached" and r.collisions == 0
     t, path = r.replans[0]
     assert t > 5.0 and np.linalg.norm(path[-1] - r.log.true_pose[-1, :2]) < 0.06  # planned to the goal
-    again = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"])  # the same seed, the same run
+    again = run("s2", ["faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.5]}"])  # the same seed, the same run
     assert again.events == r.events and np.array_equal(again.log.true_pose, r.log.true_pose)
 
 

@@ -229,6 +229,26 @@ def test_a_person_in_front_of_the_walls_does_not_make_the_filter_lost():
             assert ekf.pose == pytest.approx(pose, abs=1e-3)
 
 
+def test_at_rest_the_allowance_grows_with_the_noise_the_sonars_show():
+    """Five sweeps at the true pose with 6 cm of range noise (noisy sonars on walls a
+    few cm off their map): their residuals average more than 3 cm a ray, so a filter
+    that has learnt 2 cm of noise cannot vouch for the pose, and one that has learnt
+    4 cm (1.5 sigma, 6 cm a ray) can. Neither moves it."""
+    from gaplan_mj.nav.relocalise import RELOC_GOOD_M, RELOC_GOOD_SIGMAS
+
+    truth = (1.2, 0.9, 0.3)
+    assert RELOC_GOOD_SIGMAS * 0.02 <= RELOC_GOOD_M < RELOC_GOOD_SIGMAS * 0.04
+    for learnt, found in ((0.02, False), (0.04, True)):
+        rng = np.random.default_rng(0)
+        ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
+        for _ in range(5):
+            z = sweep(truth)
+            ekf._sweeps.append((ekf.pose, np.where(z > 0, z + rng.normal(0.0, 0.06, 8), z)))
+        ekf.sonar_sigma_m = learnt
+        assert ekf.relocalise(1.0, math.pi) is found
+        assert ekf.pose == pytest.approx(truth) and ekf.relocalisations == 0
+
+
 def test_relocalisation_does_not_move_on_a_handful_of_echoes():
     """In a hall with one short wall ahead, only one sonar has an echo. Five sweeps of
     it (5 rays, under RELOC_MIN_RAYS) fit a whole family of poses as well as the truth

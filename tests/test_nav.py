@@ -94,6 +94,41 @@ def test_guard_cap_by_hand_and_its_two_ways_of_being_held():
     assert g.judge(1.0, dt, 0.04, 0.2, True, False) is None  # already stopping
 
 
+def test_guard_remembers_a_near_echo_that_falls_between_the_rays():
+    """A box 0.4 m out on sonar 2 (ARIA's 15 deg front-left); 0.32 s later, the robot
+    0.1 m on, sonar 2's ray passes beside it and reads the wall 3 m off. The box's arc
+    is remembered where it was: its nearest point in the 0.17 m corridor is the 20 deg
+    ray's, 0.144 + 0.4 cos 20 deg out, now 0.1 m nearer, less the body's 0.16 m front.
+    After `GUARD_MEMORY_S` it is forgotten. Without a pose nothing is remembered, nor
+    an echo the map explains (its walls are the planner's to keep clear of)."""
+    from gaplan_mj.nav.guard import GUARD_FRONT_M, GUARD_MEMORY_S
+
+    mounts = np.array([[0.07, 0.10, math.pi / 2], [0.125, 0.075, math.radians(41)], [0.144, 0.03, math.radians(15)],
+                       [0.144, -0.03, math.radians(-15)], [0.12, -0.075, math.radians(-41)], [0.07, -0.10, -math.pi / 2],
+                       [-0.146, -0.058, math.radians(-145)], [-0.146, 0.058, math.radians(145)]])
+
+    def one(i, r):
+        z = np.full(8, np.nan)
+        z[i] = r
+        return z
+
+    box_x = 0.144 + 0.4 * math.cos(math.radians(20.0))
+    assert 0.03 + 0.4 * math.sin(math.radians(20.0)) < 0.17 < 0.03 + 0.4 * math.sin(math.radians(25.0))
+    unmapped, mapped = np.arange(8) == 2, np.zeros(8, bool)
+    for pose, seen, want in (((0.0, 0.0, 0.0), unmapped, box_x - 0.1 - GUARD_FRONT_M), (None, unmapped, None),
+                             ((0.0, 0.0, 0.0), mapped, None)):
+        g = SonarGuard(mounts, decel_mps2=0.75, replan_distance_m=0.3)
+        g.cap(one(2, 0.4), 0.3, 0.0, pose, seen)
+        g.cap(one(2, 3.0), 0.3, 0.32, None if pose is None else (0.1, 0.0, 0.0), seen)
+        if want is None:
+            assert g.ahead_m > 2.5  # the wall behind, aged by the travel
+        else:
+            assert g.ahead_m == pytest.approx(want, abs=1e-9)
+            g.cap(one(3, 3.0), 0.0, 0.32 + GUARD_MEMORY_S + 0.05, (0.1, 0.0, 0.0))
+            g.cap(one(2, 3.0), 0.0, 0.32 + GUARD_MEMORY_S + 0.1, (0.1, 0.0, 0.0))
+            assert g.ahead_m > 2.5
+
+
 class StubEstimator:
     """What the supervisor reads of the estimator, without a filter."""
 

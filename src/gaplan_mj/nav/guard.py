@@ -11,6 +11,7 @@ wheels' lag), plus a buffer.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -25,6 +26,12 @@ GUARD_DECEL_SHARE = 0.5
 SONAR_HALF_CONE_RAD = math.radians(15.0)
 #: The guard holding the robot still this long counts as being stuck: stop and replan.
 GUARD_STUCK_S = 2.0
+#: Echoes nearer than this [m] are remembered where they were, in the world, this long
+#: [s]: one ray stands for a 30 degree cone, so a small box close ahead falls between
+#: two rays as the robot nears it and the next reading, 0.32 s later when one
+#: transducer fires at a time, sees the wall behind it instead.
+GUARD_MEMORY_M = 1.0
+GUARD_MEMORY_S = 1.0
 #: Slowed by the guard below this [m/s] while more than this share of
 #: ``replan_distance`` off the path for this long [s]: the robot follows a wall, not
 #: its path, and stops to replan.
@@ -75,21 +82,55 @@ class SonarGuard:
         self._held_t = np.zeros(len(sonar_mounts))
         self._held_s = 0.0
         self._off_s = 0.0
+        # the near echoes' arcs, world frame: per reading, its time [s] and (7, 2) [m]
+        self._mem: deque[tuple[float, np.ndarray]] = deque()
+        self._arc_xy = {i: np.array([(mx + c * 1.0, my + s_ * 1.0) for mx, my, c, s_ in rays]) for i, rays in self.arcs}
+        self._arc_o = {i: np.array([(mx, my) for mx, my, _, _ in rays]) for i, rays in self.arcs}
 
-    def cap(self, sonar_m, v_mps: float, t_s: float | None = None) -> float:
+    def cap(self, sonar_m, v_mps: float, t_s: float | None = None, pose=None, unmapped=None) -> float:
         """The highest speed [m/s] from which the robot stops short of the echo ahead.
         ``sonar_m (8,)``: the tick's readings, nan for a transducer that did not fire
         (one at a time): its last reading stands in, shortened by how far the robot
-        may have driven towards it since (``t_s``: the tick's time [s])."""
+        may have driven towards it since (``t_s``: the tick's time [s]). With the
+        believed ``pose``, echoes nearer than `GUARD_MEMORY_M` count where they were
+        for `GUARD_MEMORY_S`: those of ``unmapped (8,) bool`` (None: all), the things
+        the map does not hold (its walls the path keeps clear of already)."""
         z = np.asarray(sonar_m, float)
         if np.isnan(z).any() and t_s is not None:
             fresh = np.isfinite(z)
             self._held[fresh], self._held_t[fresh] = z[fresh], t_s
             age = t_s - self._held_t
+            if pose is not None:
+                keep = fresh if unmapped is None else fresh & np.asarray(unmapped, bool)
+                self._remember(t_s, np.where(keep, z, np.nan), pose)
             z = np.where(self._held > 0.0, np.maximum(self._held - abs(v_mps) * age, 0.01), self._held)
         self.ahead_m = guard_gap(z, self.arcs)
+        if self._mem and pose is not None:
+            self.ahead_m = min(self.ahead_m, self._remembered_gap(pose))
         gap = self.ahead_m - GUARD_BUFFER_M - abs(v_mps) * GUARD_LATENCY_S
         return math.sqrt(2.0 * GUARD_DECEL_SHARE * self.decel * max(0.0, gap))
+
+    def _remember(self, t_s: float, z: np.ndarray, pose) -> None:
+        while self._mem and self._mem[0][0] < t_s - GUARD_MEMORY_S:
+            self._mem.popleft()
+        x, y, th = (float(v) for v in pose)
+        c, s_ = math.cos(th), math.sin(th)
+        for i, _ in self.arcs:
+            r = float(z[i])
+            if 0.0 < r < GUARD_MEMORY_M:
+                o = self._arc_o[i]
+                p = o + (self._arc_xy[i] - o) * r  # the arc at range r, robot frame
+                self._mem.append((t_s, np.column_stack([x + c * p[:, 0] - s_ * p[:, 1], y + s_ * p[:, 0] + c * p[:, 1]])))
+
+    def _remembered_gap(self, pose) -> float:
+        """How far ahead of the body's front [m] the nearest remembered echo lies in the
+        corridor it sweeps (inf: none)."""
+        x, y, th = (float(v) for v in pose)
+        c, s_ = math.cos(th), math.sin(th)
+        p = np.concatenate([q for _, q in self._mem]) - (x, y)
+        fx, fy = c * p[:, 0] + s_ * p[:, 1], -s_ * p[:, 0] + c * p[:, 1]
+        inside = (fx > 0.0) & (np.abs(fy) < GUARD_HALF_WIDTH_M)
+        return float(fx[inside].min()) - GUARD_FRONT_M if inside.any() else math.inf
 
     def judge(self, t_s: float, dt_s: float, v_cap_mps: float, crosstrack_m: float, stopping: bool, path_done: bool,
               waiting: bool = False) -> Event | None:

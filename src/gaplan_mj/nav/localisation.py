@@ -50,8 +50,8 @@ NOISE_WINDOW = 64
 NOISE_CAP_M = 0.12
 #: An echo this much short of the map's range [m], and below this share of it, is
 #: something in front of the wall, not evidence of a wrong pose (`SonarEKF._keep`).
-OCCLUDED_M = 0.3
-OCCLUDED_SHARE = 0.6
+OCCLUDED_M = 0.5
+OCCLUDED_SHARE = 0.5
 #: Lost this long [s], or wheel scales outside this range, and the estimate is not
 #: to be driven on.
 LOST_FOR_S = 1.0

@@ -18,11 +18,17 @@ RELOC_SEEDS = 8
 RELOC_TRUNCATE_M = 0.10
 #: Sweeps matched together when relocalising (0.1 s at 50 Hz: 40 ranges, not 8).
 RELOC_SWEEPS = 5
+#: A pose explains the sweeps if their residuals average this per ray [m], or this
+#: many of the sonar noise sigmas the filter has learnt, if more: 3 cm is the ideal
+#: sonars' allowance; noisy ones on walls a few cm off their map need more.
+RELOC_GOOD_M = 0.03
+RELOC_GOOD_SIGMAS = 1.5
 
 
 class Relocalisation:
     """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
-    ``relocalisations``, ``lost_ticks``, ``_sweeps``, ``_boxes_near`` and ``cast_many``."""
+    ``relocalisations``, ``lost_ticks``, ``sonar_sigma_m``, ``_sweeps``, ``_boxes_near`` and
+    ``cast_many``."""
 
     def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
@@ -126,7 +132,8 @@ class Relocalisation:
         self.lost_ticks = 0
         trusted = self.trusted()
         n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)  # nan > 0 is False
-        good = n_rays * (0.03**2) + 4 * RELOC_TRUNCATE_M**2  # 3 cm a ray, four outliers
+        per_ray = max(RELOC_GOOD_M, RELOC_GOOD_SIGMAS * self.sonar_sigma_m)
+        good = n_rays * per_ray**2 + 4 * RELOC_TRUNCATE_M**2  # four outliers
         if short_weight != 1.0 and self.sweep_cost(here[None], short_weight)[0] <= good:
             # a filter that was tracking, stopped by something the map does not hold:
             # where it is explains every echo but the nearer ones. The search is not

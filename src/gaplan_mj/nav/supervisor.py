@@ -26,8 +26,9 @@ from .obstacle_layer import ObstacleLayer
 #: At rest this long at the path's end but outside the goal tolerance, the robot
 #: turns to the goal and creeps onto it [s].
 DOCK_AFTER_S = 0.5
-#: Seconds at rest the robot waits for the sweeps it relocalises with.
-REST_SWEEPS_WAIT_S = 1.0
+#: Seconds at rest the robot waits for the sweeps it relocalises with: five sweeps'
+#: worth of readings, 1.6 s when one transducer fires every 40 ms, and the stop.
+REST_SWEEPS_WAIT_S = 2.5
 #: Turning in place onto a goal's heading: gain [1/s] and the least rate [rad/s] (the
 #: wheels' PI does not move the robot below a few hundredths).
 TURN_GAIN = 1.5

@@ -212,9 +212,10 @@ def _sweep(t: float, dt_s: float, sonar: np.ndarray, sw: Software, sup: Supervis
                 # driving on a pose nobody can vouch for is how robots meet walls: stop,
                 # and only go on if a wider search, standing still, finds where it is
                 sup.stop(event("localisation_untrusted", t, why=why), lost="scales" if why.startswith("wheel scales") else "lost")
-    sw.movers.update(t, sonar, est.unmapped_mask(sonar), est.pose)
+    unmapped = est.unmapped_mask(sonar)
+    sw.movers.update(t, sonar, unmapped, est.pose)
     sw.obstacles.observe(t, est.pose, sonar)
-    v_cap = guard.cap(sonar, v_mps, t) if guard is not None else math.inf
+    v_cap = guard.cap(sonar, v_mps, t, est.pose, unmapped) if guard is not None else math.inf
     if sw.yielder is not None:
         y_cap, ev = sw.yielder.cap(t, dt_s, sw.movers, v_mps, est.pose)
         # giving way, it stands: no turning on the spot into the person passing
