@@ -16,6 +16,7 @@ from collections import deque
 import numpy as np
 
 from .events import Event, event
+from .raycast import to_robot, to_world
 
 GUARD_SONARS = (1, 2, 3, 4)
 GUARD_HALF_WIDTH_M = 0.14 + 0.03
@@ -84,8 +85,8 @@ class SonarGuard:
         self._off_s = 0.0
         # the near echoes' arcs, world frame: per reading, its time [s] and (7, 2) [m]
         self._mem: deque[tuple[float, np.ndarray]] = deque()
-        self._arc_xy = {i: np.array([(mx + c * 1.0, my + s_ * 1.0) for mx, my, c, s_ in rays]) for i, rays in self.arcs}
         self._arc_o = {i: np.array([(mx, my) for mx, my, _, _ in rays]) for i, rays in self.arcs}
+        self._arc_u = {i: np.array([(c, s_) for _, _, c, s_ in rays]) for i, rays in self.arcs}
 
     def cap(self, sonar_m, v_mps: float, t_s: float | None = None, pose=None, unmapped=None) -> float:
         """The highest speed [m/s] from which the robot stops short of the echo ahead.
@@ -113,22 +114,16 @@ class SonarGuard:
     def _remember(self, t_s: float, z: np.ndarray, pose) -> None:
         while self._mem and self._mem[0][0] < t_s - GUARD_MEMORY_S:
             self._mem.popleft()
-        x, y, th = (float(v) for v in pose)
-        c, s_ = math.cos(th), math.sin(th)
         for i, _ in self.arcs:
             r = float(z[i])
-            if 0.0 < r < GUARD_MEMORY_M:
-                o = self._arc_o[i]
-                p = o + (self._arc_xy[i] - o) * r  # the arc at range r, robot frame
-                self._mem.append((t_s, np.column_stack([x + c * p[:, 0] - s_ * p[:, 1], y + s_ * p[:, 0] + c * p[:, 1]])))
+            if 0.0 < r < GUARD_MEMORY_M:  # the arc at range r, robot frame, kept in the world's
+                self._mem.append((t_s, to_world(pose, self._arc_o[i] + self._arc_u[i] * r)))
 
     def _remembered_gap(self, pose) -> float:
         """How far ahead of the body's front [m] the nearest remembered echo lies in the
         corridor it sweeps (inf: none)."""
-        x, y, th = (float(v) for v in pose)
-        c, s_ = math.cos(th), math.sin(th)
-        p = np.concatenate([q for _, q in self._mem]) - (x, y)
-        fx, fy = c * p[:, 0] + s_ * p[:, 1], -s_ * p[:, 0] + c * p[:, 1]
+        p = to_robot(pose, np.concatenate([q for _, q in self._mem]))
+        fx, fy = p[:, 0], p[:, 1]
         inside = (fx > 0.0) & (np.abs(fy) < GUARD_HALF_WIDTH_M)
         return float(fx[inside].min()) - GUARD_FRONT_M if inside.any() else math.inf
 

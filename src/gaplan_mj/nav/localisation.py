@@ -127,7 +127,7 @@ class SonarEKF(Relocalisation):
         self.unmapped = np.zeros(0, int)
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
-        #: ``(expected, passed)`` of the last 8 readings, for judging whether it is lost
+        #: ``(expected, passed, occluded)`` of the last 8 readings, for judging whether it is lost
         self._judged: list[tuple[bool, bool, bool]] = []
 
     @property

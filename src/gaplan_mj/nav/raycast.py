@@ -17,6 +17,15 @@ def to_world(pose, xy_robot_m) -> np.ndarray:
     return np.column_stack([x + c * p[:, 0] - s_ * p[:, 1], y + s_ * p[:, 0] + c * p[:, 1]])
 
 
+def to_robot(pose, xy_world_m) -> np.ndarray:
+    """Points ``(k, 2)`` [m] in the world frame, in the frame of a robot at ``pose``
+    ``(x, y, theta)``: the inverse of `to_world`."""
+    x, y, th = pose
+    c, s_ = math.cos(th), math.sin(th)
+    p = np.asarray(xy_world_m, float).reshape(-1, 2) - (x, y)
+    return np.column_stack([c * p[:, 0] + s_ * p[:, 1], -s_ * p[:, 0] + c * p[:, 1]])
+
+
 def sonar_rays(pose, mounts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World origins ``(k, 2)`` [m] and headings ``(k,)`` [rad] of the sonars at
     ``mounts (k, 3)`` (x [m], y [m], heading [rad] in the robot frame) of a robot at
