@@ -229,6 +229,28 @@ def test_a_person_in_front_of_the_walls_does_not_make_the_filter_lost():
             assert ekf.pose == pytest.approx(pose, abs=1e-3)
 
 
+def test_at_rest_a_lost_filter_forgives_a_box_but_not_walls_a_dm_nearer():
+    """A filter that was lost when the robot stopped forgives, where it believes it is,
+    only echoes well short of the map's walls (a box 0.25 m ahead where the walls are
+    metres away: what the depot's clutter did to it), not front sonars reading the
+    walls 12 cm short (a robot that slid towards them, whose belief is a dm off): those
+    go to the search, which finds no pose that explains them."""
+    truth = (1.2, 0.9, 0.3)
+    for front, tracking_ok, lost_ok in ((0.25, True, True), (-0.12, True, False)):
+        made = []
+        for well_short in (False, True):
+            ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
+            z = sweep(truth)
+            z[1:5] = front if front > 0 else z[1:5] + front
+            for _ in range(5):
+                ekf._sweeps.append((ekf.pose, z.copy()))
+            ekf.lost_for = 50
+            made.append(ekf.relocalise(1.0, math.pi, short_weight=0.1, well_short=well_short))
+            assert ekf.pose == pytest.approx(truth) and ekf.relocalisations == 0
+            assert ekf.lost_for == (0 if made[-1] else 50)  # confirmed: no longer lost
+        assert made == [tracking_ok, lost_ok]
+
+
 def test_at_rest_the_allowance_grows_with_the_noise_the_sonars_show():
     """Five sweeps at the true pose with 6 cm of range noise (noisy sonars on walls a
     few cm off their map): their residuals average more than 3 cm a ray, so a filter

@@ -20,9 +20,9 @@ UNMAPPED_WINDOW_S = 4.0
 #: sweeps taken at rest ...
 RELOC_WIDE = (1.0, math.pi)
 RELOC_WIDE_SWEEPS = 5
-#: ... where, if the filter was tracking when the robot stopped, an echo nearer than
-#: the map says costs this share (it may be of something the map does not hold, like
-#: what stopped the robot).
+#: ... where an echo nearer than the map says costs this share (it may be of something
+#: the map does not hold, like what stopped the robot): any nearer echo if the filter
+#: was tracking when the robot stopped; one well short of the wall if it was lost.
 RELOC_WIDE_SHORT_WEIGHT = 0.1
 
 
@@ -168,11 +168,14 @@ class PoseEstimator:
 
     def relocalise_wide(self, was_tracking: bool) -> tuple[bool, bool]:
         """Search 1 m and any heading with the sweeps taken at rest: ``(found, moved)``.
-        A filter that was tracking when the robot stopped forgives echoes nearer than
-        the map (what stopped it may not be on the map)."""
+        Where the robot believes it is, it forgives echoes nearer than the map (what
+        stopped it may not be on the map): all of them if the filter was tracking when
+        the robot stopped; if it was lost, only those well short of the map's walls or
+        where it has none (a box that made the filter lost as the robot met it), not
+        the dm-short ones of a robot that slid towards a wall."""
         ekf = self.ekf
         before = ekf.relocalisations
-        found = ekf.relocalise(*RELOC_WIDE, short_weight=RELOC_WIDE_SHORT_WEIGHT if was_tracking else 1.0)
+        found = ekf.relocalise(*RELOC_WIDE, short_weight=RELOC_WIDE_SHORT_WEIGHT, well_short=not was_tracking)
         if found:
             self._corr = compose(ekf.pose, inverse(self.odom.pose))
             self.pose = ekf.pose

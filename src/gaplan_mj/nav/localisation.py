@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .raycast import WallIndex, boxes_within, cast_rays
-from .relocalise import Relocalisation
+from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
 GATE_CHI2 = 3.5**2
@@ -48,10 +48,6 @@ DISTRUST_OFF = 0.2
 #: Sonar noise estimate: residuals kept (about 10 sweeps), and its ceiling [m].
 NOISE_WINDOW = 64
 NOISE_CAP_M = 0.12
-#: An echo this much short of the map's range [m], and below this share of it, is
-#: something in front of the wall, not evidence of a wrong pose (`SonarEKF._keep`).
-OCCLUDED_M = 0.5
-OCCLUDED_SHARE = 0.5
 #: Lost this long [s], or wheel scales outside this range, and the estimate is not
 #: to be driven on.
 LOST_FOR_S = 1.0

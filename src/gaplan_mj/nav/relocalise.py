@@ -23,17 +23,25 @@ RELOC_SWEEPS = 5
 #: sonars' allowance; noisy ones on walls a few cm off their map need more.
 RELOC_GOOD_M = 0.03
 RELOC_GOOD_SIGMAS = 1.5
+#: An echo this much short of the map's range [m], and below this share of it, is
+#: something in front of the wall, not evidence of a wrong pose (the beam model's
+#: "short" reading; `SonarEKF._keep`, and the check at rest of a filter that was lost).
+OCCLUDED_M = 0.5
+OCCLUDED_SHARE = 0.5
 
 
 class Relocalisation:
     """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
-    ``relocalisations``, ``lost_ticks``, ``sonar_sigma_m``, ``_sweeps``, ``_boxes_near`` and
+    ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``, ``_boxes_near`` and
     ``cast_many``."""
 
-    def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0) -> np.ndarray:
+    def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0, well_short: bool = False) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
         now at each of ``poses (C, 3)``: each past sweep is placed by the odometry's
-        motion since it (dead reckoning is right over 0.1 s even when the pose is not)."""
+        motion since it (dead reckoning is right over 0.1 s even when the pose is not).
+        Echoes nearer than the map's wall, or where it has none, cost ``short_weight``
+        of their residual; with ``well_short``, only those where it has none or that are
+        `OCCLUDED_M` short and below `OCCLUDED_SHARE` of its range."""
         cur = self.pose
         c0, s0 = math.cos(cur[2]), math.sin(cur[2])
         rel = []
@@ -66,7 +74,8 @@ class Relocalisation:
             if short_weight != 1.0:
                 # an echo nearer than the map's wall, or where the map has none, may be
                 # something the map does not hold; one from beyond a wall cannot be
-                res = res * np.where(echo & (~seen | (zz < rr_)), short_weight, 1.0)
+                nearer = (zz < rr_ - OCCLUDED_M) & (zz < OCCLUDED_SHARE * rr_) if well_short else zz < rr_
+                res = res * np.where(echo & (~seen | nearer), short_weight, 1.0)
             cost[a:a + 256] = (res * use).sum(axis=(1, 2))
         return cost
 
@@ -102,7 +111,8 @@ class Relocalisation:
         p = np.array([q for q, _ in self._sweeps[k:]])
         return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
 
-    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0) -> bool:
+    def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0,
+                   well_short: bool = False) -> bool:
         """Search poses within ``reach`` of the estimate for the one that best explains
         the last sweeps (a 0.1 m x 0.1 rad grid, then a 0.025 one around its best few);
         move there if it is much better than where the filter is. Returns whether the
@@ -111,7 +121,8 @@ class Relocalisation:
         that was tracking when it stopped, the pose it has is confirmed if it explains
         the sweeps with echoes nearer than the map says costing only that share (a
         robot held up by something the map does not hold sees it in most of its front
-        sonars)."""
+        sonars). With ``well_short``, only the echoes `sweep_cost` calls well short are
+        forgiven: for a filter that was lost, whose pose may be a dm off towards a wall."""
         if self._readings_stored() < RELOC_SWEEPS * len(self.m):
             return False
         here = np.array(self.pose)
@@ -134,16 +145,18 @@ class Relocalisation:
         n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)  # nan > 0 is False
         per_ray = max(RELOC_GOOD_M, RELOC_GOOD_SIGMAS * self.sonar_sigma_m)
         good = n_rays * per_ray**2 + 4 * RELOC_TRUNCATE_M**2  # four outliers
-        if short_weight != 1.0 and self.sweep_cost(here[None], short_weight)[0] <= good:
+        if short_weight != 1.0 and self.sweep_cost(here[None], short_weight, well_short)[0] <= good:
             # a filter that was tracking, stopped by something the map does not hold:
             # where it is explains every echo but the nearer ones. The search is not
             # asked, as it would "explain" the obstacle by a wall somewhere else
             self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+            self.lost_for = 0
             return True
         if c_here <= good and c_best > 0.25 * c_here:
             # where the filter is already explains the sweeps (it was rejecting them for
             # its tight gate, e.g. pressed against a wall): it is not lost
             self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+            self.lost_for = 0
             return True
         if c_best > 0.25 * c_here or c_best > good:
             self.P[0, 0] += 0.05**2  # no better place: widen a little and keep tracking
@@ -162,5 +175,6 @@ class Relocalisation:
         self.P[:3, 3:] = 0.0
         self.P[3:, :3] = 0.0
         self.relocalisations += 1
+        self.lost_for = 0
         self._sweeps.clear()
         return True
