@@ -363,3 +363,30 @@ def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
         assert used == 3
         turned.append(math.hypot(ekf.pose[0], ekf.pose[1]))
     assert turned[1] > 0.01 and turned[0] < 0.3 * turned[1], turned
+
+
+def test_an_update_that_turns_the_ray_off_its_wall_is_not_made(monkeypatch):
+    """One sonar fires at a wall 5 cm short of the wall's end, with 0.1 rad of heading
+    uncertainty (one reading at a time in an open hall), and reads 0.3 m long (an edge
+    of a jagged wall, a box the map does not hold): the gate passes it, and the linear
+    update turns the heading so the ray would read it. Cast again at that pose, the ray
+    passes the wall's end and reads nothing: the reading is dropped, the pose kept.
+    Without the check the same reading turns the heading by more than 0.05 rad."""
+    from gaplan_mj.nav import correction
+
+    wall = np.array([[-1.0, 2.0, 2.06, 2.1]])
+    pose = (0.0, 0.0, math.radians(30.0))
+
+    def one_reading(recheck_sigmas):
+        monkeypatch.setattr(correction, "RECHECK_SIGMAS", recheck_sigmas)
+        ekf = SonarEKF(pose, MOUNTS, wall, TRACK_M, pose_sigma0=(0.01, 0.01, 0.1))
+        r = ekf.expected()[0]
+        assert 2.6 < r[2] < 2.9  # sonar 2 (15 deg) meets the wall near its end
+        z = np.full(8, np.nan)
+        z[2] = r[2] + 0.3
+        return ekf.update(z), ekf
+
+    used, ekf = one_reading(correction.RECHECK_SIGMAS)
+    assert used == 0 and ekf.pose == pytest.approx(pose)
+    used, ekf = one_reading(math.inf)
+    assert used == 1 and abs(ekf.pose[2] - pose[2]) > 0.05

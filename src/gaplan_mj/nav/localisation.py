@@ -13,9 +13,10 @@ learnt, and the odometry between sonar ticks is right again. Measurements: each 
 range, predicted by casting its ray against the map's wall rectangles (exactly the
 geometry the scene is compiled from), with an analytic Jacobian from the face it hits.
 
-Readings are gated one by one on their Mahalanobis distance, and rays that meet a
-wall at a grazing angle are not used (a hundredth of a radian moves their hit by
-centimetres, so the linearisation is wrong). If the filter rejects most of what it
+Readings are gated one by one on their Mahalanobis distance, then jointly, and
+checked again at the pose their update gives (`gaplan_mj.nav.correction`); rays that
+meet a wall at a grazing angle are not used (a hundredth of a radian moves their hit
+by centimetres, so the linearisation is wrong). If the filter rejects most of what it
 should be seeing for a while, it has lost track (a shove); it then widens its pose
 covariance so the next readings pull it back, rather than trusting dead reckoning forever.
 """
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .raycast import WallIndex, boxes_within, cast_rays
+from .correction import Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
@@ -37,9 +39,6 @@ GATE_CHI2 = 3.5**2
 LOST_TICKS = 5
 #: A sweep with fewer readings the map explains than this says nothing about being lost.
 JUDGE_MIN_READINGS = 3
-#: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
-#: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
-JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
 #: Sonar distrust: the moving average's weight, and the reject shares at which a
 #: sonar is left out and taken back (hysteresis).
 REJECT_EMA = 0.05
@@ -81,7 +80,7 @@ class EKFNoise:
     max_incidence_rad: float = math.radians(65.0)
 
 
-class SonarEKF(Relocalisation):
+class SonarEKF(Relocalisation, Correction):
     """Pose and wheel-scale EKF; predict from encoder (and gyro) increments, correct
     with the eight sonar ranges. Plain numpy on 5 x 5 matrices, 50 times a second.
 
@@ -331,18 +330,7 @@ class SonarEKF(Relocalisation):
         else:
             self.lost_ticks = 0
             self.lost_for = 0
-        Hk = Hp[idx]
-        PHt = self.P[:, :3] @ Hk.T  # (5, k)
-        S = Hk @ PHt[:3] + np.diag(R[idx])
-        idx, PHt, S = self._joint_gate(idx, nu, Sd, Hp, R, PHt, S)
-        if len(idx) == 0:
-            return 0
-        K = np.linalg.solve(S, PHt.T).T  # S is symmetric
-        self.mu = self.mu + K @ nu[idx]
-        self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
-        P = self.P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)
-        return len(idx)
+        return self._correct(z, idx, nu, Sd, Hp, R)
 
     def _learn_noise(self, passed_abs_m: np.ndarray) -> None:
         """The sonars' noise as they show it: a robust spread (MAD) of the residuals that
@@ -373,24 +361,3 @@ class SonarEKF(Relocalisation):
         if n_pass >= JUDGE_MIN_READINGS:
             n_expect -= sum(o for _, _, o in self._judged)
         return n_expect, n_pass
-
-    def _joint_gate(self, idx, nu, Sd, Hp, R, PHt, S):
-        """The readings ``idx`` that passed their own gates and also agree together,
-        with the update's ``P H'`` and ``S`` for them."""
-        # Each reading passed its own gate, but together they must agree too: a few
-        # echoes off walls other than the ones expected (a filter widened by a failed
-        # relocalisation, sonars on one wall) can each pass and jointly drag the pose
-        # 10 cm and 0.2 rad off in one sweep. While their joint NIS is out, the reading
-        # furthest out on its own is dropped (not the sweep: the rest may be right).
-        # Two that disagree leave nothing to trust.
-        while len(idx) >= 2 and float(nu[idx] @ np.linalg.solve(S, nu[idx])) > JOINT_CHI2[min(len(idx), len(JOINT_CHI2) - 1)]:
-            drop = np.arange(len(idx)) if len(idx) == 2 else [int(np.argmax(nu[idx] ** 2 / Sd[idx]))]
-            idx = np.delete(idx, drop)
-            self.rejected += len(drop)
-            self.used -= len(drop)
-            if len(idx) == 0:
-                break
-            Hk = Hp[idx]
-            PHt = self.P[:, :3] @ Hk.T
-            S = Hk @ PHt[:3] + np.diag(R[idx])
-        return idx, PHt, S

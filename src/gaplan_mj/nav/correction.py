@@ -1,0 +1,78 @@
+"""The sonar EKF's correction step: the readings that passed their own gates are
+checked together (a joint gate), the update is made, and the readings are cast again
+at the pose it gives — an iterated EKF's test — so that an update linearised on one
+face of the walls cannot turn the pose onto another. A mixin of
+`gaplan_mj.nav.localisation.SonarEKF`, which holds the state it reads and sets."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
+#: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
+JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
+#: After an update, a reading must be explained at the new pose to this many of its
+#: own sigmas (noise and edge spread, not the pose's uncertainty).
+RECHECK_SIGMAS = 3.0
+
+
+class Correction:
+    """Needs of its host: ``mu``, ``P``, ``used``, ``rejected`` and ``_expected``."""
+
+    def _correct(self, z: np.ndarray, idx: np.ndarray, nu: np.ndarray, Sd: np.ndarray, Hp: np.ndarray,
+                 R: np.ndarray) -> int:
+        """Update the state with the readings ``idx`` of ``z (8,)`` (innovations ``nu``,
+        their own variances ``Sd``, Jacobians ``Hp (8, 3)``, noise ``R``). Returns how
+        many were used."""
+        for again in (True, False):
+            Hk = Hp[idx]
+            PHt = self.P[:, :3] @ Hk.T  # (5, k)
+            S = Hk @ PHt[:3] + np.diag(R[idx])
+            idx, PHt, S = self._joint_gate(idx, nu, Sd, Hp, R, PHt, S)
+            if len(idx) == 0:
+                return 0
+            K = np.linalg.solve(S, PHt.T).T  # S is symmetric
+            mu = self.mu + K @ nu[idx]
+            # One reading at a time in an open hall, the heading's uncertainty grows to
+            # 0.1 rad, and a reading whose ray meets another box at the truth than at the
+            # estimate (a step of a jagged wall, a wall's end) passes the widened gate:
+            # the linear update then turns the pose by up to 0.17 rad to "explain" it, and
+            # cast again at that pose the ray reads something else, or nothing. Such
+            # readings are dropped and the update made once more without them.
+            r_new = self._expected(mu, sides=False)[0][idx]
+            fits = np.abs(z[idx] - r_new) <= RECHECK_SIGMAS * np.sqrt(R[idx])
+            if fits.all() or not again:
+                break
+            self.rejected += int((~fits).sum())
+            self.used -= int((~fits).sum())
+            idx = idx[fits]
+            if len(idx) == 0:
+                return 0
+        self.mu = mu
+        self.mu[2] = (self.mu[2] + math.pi) % (2.0 * math.pi) - math.pi
+        P = self.P - K @ PHt.T
+        self.P = 0.5 * (P + P.T)
+        return len(idx)
+
+    def _joint_gate(self, idx, nu, Sd, Hp, R, PHt, S):
+        """The readings ``idx`` that passed their own gates and also agree together,
+        with the update's ``P H'`` and ``S`` for them."""
+        # Each reading passed its own gate, but together they must agree too: a few
+        # echoes off walls other than the ones expected (a filter widened by a failed
+        # relocalisation, sonars on one wall) can each pass and jointly drag the pose
+        # 10 cm and 0.2 rad off in one sweep. While their joint NIS is out, the reading
+        # furthest out on its own is dropped (not the sweep: the rest may be right).
+        # Two that disagree leave nothing to trust.
+        while len(idx) >= 2 and float(nu[idx] @ np.linalg.solve(S, nu[idx])) > JOINT_CHI2[min(len(idx), len(JOINT_CHI2) - 1)]:
+            drop = np.arange(len(idx)) if len(idx) == 2 else [int(np.argmax(nu[idx] ** 2 / Sd[idx]))]
+            idx = np.delete(idx, drop)
+            self.rejected += len(drop)
+            self.used -= len(drop)
+            if len(idx) == 0:
+                break
+            Hk = Hp[idx]
+            PHt = self.P[:, :3] @ Hk.T
+            S = Hk @ PHt[:3] + np.diag(R[idx])
+        return idx, PHt, S
