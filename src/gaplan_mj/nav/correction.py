@@ -19,7 +19,15 @@ RECHECK_SIGMAS = 3.0
 
 
 class Correction:
-    """Needs of its host: ``mu``, ``P``, ``used``, ``rejected`` and ``_expected``."""
+    """Needs of its host: ``mu``, ``P``, ``m`` (mounts), ``used``, ``rejected`` and ``_cast``."""
+
+    def _ranges_at(self, mu: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Ranges ``(k,)`` [m] the sonars ``idx`` would read were the robot at ``mu``
+        (inf: no wall within range); the same values `_expected` gives them."""
+        x, y, th = mu[:3]
+        c, s = math.cos(th), math.sin(th)
+        mx, my, ma = self.m[idx, 0], self.m[idx, 1], self.m[idx, 2]
+        return self._cast(np.column_stack([x + c * mx - s * my, y + s * mx + c * my]), th + ma, x, y)[0]
 
     def _correct(self, z: np.ndarray, idx: np.ndarray, nu: np.ndarray, Sd: np.ndarray, Hp: np.ndarray,
                  R: np.ndarray) -> int:
@@ -41,7 +49,7 @@ class Correction:
             # the linear update then turns the pose by up to 0.17 rad to "explain" it, and
             # cast again at that pose the ray reads something else, or nothing. Such
             # readings are dropped and the update made once more without them.
-            r_new = self._expected(mu, sides=False)[0][idx]
+            r_new = self._ranges_at(mu, idx)
             fits = np.abs(z[idx] - r_new) <= RECHECK_SIGMAS * np.sqrt(R[idx])
             if fits.all() or not again:
                 break
