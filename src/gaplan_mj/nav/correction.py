@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from .raycast import sonar_rays
+
 #: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
 #: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
 JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
@@ -24,10 +26,8 @@ class Correction:
     def _ranges_at(self, mu: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Ranges ``(k,)`` [m] the sonars ``idx`` would read were the robot at ``mu``
         (inf: no wall within range); the same values `_expected` gives them."""
-        x, y, th = mu[:3]
-        c, s = math.cos(th), math.sin(th)
-        mx, my, ma = self.m[idx, 0], self.m[idx, 1], self.m[idx, 2]
-        return self._cast(np.column_stack([x + c * mx - s * my, y + s * mx + c * my]), th + ma, x, y)[0]
+        origins, phi = sonar_rays(mu[:3], self.m[idx])
+        return self._cast(origins, phi, mu[0], mu[1])[0]
 
     def _correct(self, z: np.ndarray, idx: np.ndarray, nu: np.ndarray, Sd: np.ndarray, Hp: np.ndarray,
                  R: np.ndarray) -> int:
