@@ -11,13 +11,15 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "gaplan_mj"
 
 #: folder -> the gaplan_mj folders/modules it must not import
 FORBIDDEN = {
-    "grid": {"planner", "nav", "sim", "output", "run", "cli", "benchmark"},
-    "planner": {"sim", "output", "run", "cli", "benchmark"},
-    "nav": {"grid", "planner", "sim", "output", "run", "cli", "benchmark", "config"},
-    "sim": {"planner", "output", "run", "cli", "benchmark"},
-    "output": {"sim", "planner", "run", "cli", "benchmark"},
-    "robot": {"grid", "planner", "nav", "sim", "output", "run", "cli", "benchmark", "config"},
-    "benchmark": {"sim", "output", "run", "cli"},
+    "grid": {"planner", "nav", "sim", "output", "run", "cli", "benchmark", "sweep"},
+    "planner": {"sim", "output", "run", "cli", "benchmark", "sweep"},
+    "nav": {"grid", "planner", "sim", "output", "run", "cli", "benchmark", "config", "sweep"},
+    "sim": {"planner", "output", "run", "cli", "benchmark", "sweep"},
+    "output": {"sim", "planner", "run", "cli", "benchmark", "sweep"},
+    "robot": {"grid", "planner", "nav", "sim", "output", "run", "cli", "benchmark", "config", "sweep"},
+    "benchmark": {"sim", "output", "run", "cli", "sweep"},
+    # the batch layer sits beside the CLI: it calls run, never the single-run command line
+    "sweep": {"cli"},
 }
 #: third-party package -> the only modules that may import it
 ONLY_IN = {"mujoco": ("gaplan_mj.sim.",), "rerun": ("gaplan_mj.output.recording",), "matplotlib": ("gaplan_mj.output.plots",)}

@@ -98,3 +98,27 @@ def convergence_png(path: Path, history: dict, title: str = "") -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def sweep_png(path: Path, metrics: dict[str, dict[str, list[float]]], title: str = "") -> None:
+    """One box plot per metric (``{metric label: {setting: values}}``), the settings side
+    by side in each: a sweep's report (``gaplan-sweep report``)."""
+    labels = list(metrics)
+    fig, axes = plt.subplots(1, len(labels), figsize=(4.2 * len(labels), 4.0), dpi=110, squeeze=False)
+    for ax, label in zip(axes[0], labels):
+        per = metrics[label]
+        names = list(per)
+        data = [np.asarray(per[n], float) for n in names]
+        keep = [k for k, d in enumerate(data) if d.size]
+        if keep:
+            ax.boxplot([data[k] for k in keep], showfliers=True)
+            ax.set_xticks(range(1, len(keep) + 1), [names[k] for k in keep], rotation=20, ha="right", fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
