@@ -21,6 +21,9 @@ the same every time. Scripted
 walkers ignore the robot (MRPB's actors do), so some crossings cannot be avoided by any
 robot that keeps to its path; a walker walking into the robot standing still is counted
 apart. Writes ``docs/results/bench_world.json`` and prints a Markdown table.
+
+Every run is a trial of the sweep engine (`gaplan_mj.sweep`): the CLI's run, on a pool of
+``--workers`` processes, its outcome read from the run's summary.
 """
 
 from __future__ import annotations
@@ -29,7 +32,6 @@ import argparse
 import json
 import math
 import statistics
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +40,9 @@ from gaplan_mj.config import load_scenario
 from gaplan_mj.nav.profile import limits_from, profile
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
-from gaplan_mj.run import plan_and_drive
+from gaplan_mj.sweep.engines import PoolEngine
+from gaplan_mj.sweep.spec import Case, Setting, Trial
+from gaplan_mj.sweep.trial import TrialOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"
@@ -89,27 +93,37 @@ def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator,
     return out
 
 
-def run_item(item) -> dict:
-    return run(*item)
+def trial(scen: str, label: str, walkers: list[dict], extra: list[str] = ()) -> Trial:
+    """The run of ``scen`` with these walkers as a sweep trial (the scenario's own seed)."""
+    ovs = ([f"world.walkers={json.dumps(walkers)}"] if walkers else []) + list(extra)
+    return Trial(Case(scen, SC / f"{scen}.yaml"), Setting(label, tuple(ovs)), None)
 
 
-def run(scen: str, walkers: list[dict], extra: list[str] = ()) -> dict:
-    scn = load_scenario(SC / f"{scen}.yaml", ([f"world.walkers={json.dumps(walkers)}"] if walkers else []) + list(extra))
-    _, _, sim = plan_and_drive(scn)
-    w = sim.walkers or {}
-    wall_hits = sim.collisions - w.get("collisions", 0)
-    avoidable = w.get("collisions", 0) - w.get("collisions_unavoidable", 0)
-    return {"status": sim.status, "reach_time_s": sim.reach_time_s, "collisions": sim.collisions,
+def outcome(line: dict, walkers: list[dict]) -> dict:
+    """What the table counts, from a trial's summary line."""
+    if line.get("status") in ("error", "bad_input"):
+        raise SystemExit(f"bench_world: {line['trial']['id']}: {line.get('error')}")
+    sim = line["sim"]
+    walked = sim.get("walker_collisions", 0)
+    wall_hits = sim["collisions"] - walked
+    avoidable = walked - sim.get("walker_collisions_unavoidable", 0)
+    return {"status": line["status"], "reach_time_s": sim["reach_time_s"], "collisions": sim["collisions"],
             # the issue's success: the goal reached, no wall touched, no touch of a walker
             # the robot could have avoided by stopping
-            "success": sim.reach_time_s is not None and wall_hits == 0 and avoidable == 0,
-            "walker_collisions": w.get("collisions", 0), "walker_collisions_robot_still": w.get("collisions_robot_still", 0),
-            "walker_collisions_unavoidable": w.get("collisions_unavoidable", 0), "avoidable_collisions": avoidable,
-            "waits": sim.waits, "wait_time_s": round(sim.wait_time_s, 3),
-            "min_separation_m": None if not w else round(float(w["min_separation_m"]), 4),
-            "time_within_0_45_s": None if not w else round(w["time_within_s"][0.45], 3),
-            "time_within_1_2_s": None if not w else round(w["time_within_s"][1.2], 3),
-            "replans": len(sim.replans), "guard_stops": sim.guard_stops, "walkers": walkers}
+            "success": sim["reach_time_s"] is not None and wall_hits == 0 and avoidable == 0,
+            "walker_collisions": walked, "walker_collisions_robot_still": sim.get("walker_collisions_robot_still", 0),
+            "walker_collisions_unavoidable": sim.get("walker_collisions_unavoidable", 0), "avoidable_collisions": avoidable,
+            "waits": sim["waits"], "wait_time_s": sim["wait_time_s"],
+            "min_separation_m": sim.get("min_walker_separation_m"), "time_within_0_45_s": sim.get("time_within_0_45_m_s"),
+            "time_within_1_2_s": sim.get("time_within_1_2_m_s"),
+            "replans": sim["replans"], "guard_stops": sim["guard_stops"], "walkers": walkers}
+
+
+def run_draws(scen: str, draws: list[list[dict]], extra: list[str] = (), workers: int = 2) -> list[dict]:
+    """The outcome of ``scen`` with each draw of walkers, on a pool of ``workers``."""
+    trials = [trial(scen, f"draw {k}", w, extra) for k, w in enumerate(draws)]
+    lines = {ln["trial"]["id"]: ln for ln in PoolEngine(workers).run(trials, TrialOptions(reference=False))}
+    return [outcome(lines[t.id], w) for t, w in zip(trials, draws)]
 
 
 def row(scen: str, err: str, n: int, rows: list[dict], base: dict) -> str:
@@ -117,6 +131,7 @@ def row(scen: str, err: str, n: int, rows: list[dict], base: dict) -> str:
     k = len(rows)
     ok = [r for r in rows if r["success"]]
     lost = [r["reach_time_s"] - base["reach_time_s"] for r in ok if base["reach_time_s"] is not None]
+    # the run's status is "collision" for any touch of a walker walking, "reached" else
     clean = sum(r["status"] == "reached" and not r["walker_collisions_robot_still"] for r in rows)
 
     def med(key, unit="", fmt=".2f"):
@@ -143,32 +158,35 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override for every run")
     ap.add_argument("--workers", type=int, default=2, help="processes (each run is seeded: the rows do not depend on it)")
     a = ap.parse_args()
-    pool = ProcessPoolExecutor(a.workers)
     counts = [int(x) for x in a.walkers.split(",") if int(x) > 0]
     errors = a.map_error.split(",")
     if not set(errors) <= {"off", "on"}:
         raise SystemExit(f"--map-error: {a.map_error!r}; give off, on, or off,on")
     doc: dict = {"seeds": a.seeds, "behaviour": a.behaviour, "overrides": a.set, "rows": {}}
-    print("| scenario | map error | walkers | success | reached, nothing touched | avoidable collision | touched, too late to stop | "
-          "walked into, standing | not reached | wall touched | min separation (median) | time within 0.45 m (median) | "
-          "time within 1.2 m (median) | waits (median) | replans (median) | time lost (median) |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    plan_rows: list[tuple[str, str, int, str, list[Trial], list[list[dict]]]] = []
     for scen in a.scenarios.split(","):
         scn = load_scenario(SC / f"{scen}.yaml")
         pb = build_problem(scn)
         pr = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
         for err in errors:
             extra = list(a.set) + ([MAP_ERROR] if err == "on" else [])
-            base = run(scen, [], extra)
             tag = "" if err == "off" else " map_error"
-            doc["rows"][f"{scen}{tag} 0"] = [base]
-            print(row(scen, err, 0, [base], base), flush=True)
+            plan_rows.append((scen, err, 0, f"{scen}{tag} 0", [trial(scen, f"{err} 0", [], extra)], [[]]))
             for n in counts:
-                todo = [(scen, crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, np.random.default_rng(1000 * n + seed), a.behaviour), extra)
-                        for seed in range(a.seeds)]
-                rows = list(pool.map(run_item, todo))
-                doc["rows"][f"{scen}{tag} {n}"] = rows
-                print(row(scen, err, n, rows, base), flush=True)
+                draws = [crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, np.random.default_rng(1000 * n + seed), a.behaviour)
+                         for seed in range(a.seeds)]
+                plan_rows.append((scen, err, n, f"{scen}{tag} {n}", [trial(scen, f"{err} {n} #{k}", w, extra) for k, w in enumerate(draws)], draws))
+    lines = {ln["trial"]["id"]: ln for ln in PoolEngine(a.workers).run([t for r in plan_rows for t in r[4]], TrialOptions(reference=False))}
+    print("| scenario | map error | walkers | success | reached, nothing touched | avoidable collision | touched, too late to stop | "
+          "walked into, standing | not reached | wall touched | min separation (median) | time within 0.45 m (median) | "
+          "time within 1.2 m (median) | waits (median) | replans (median) | time lost (median) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    base = None
+    for scen, err, n, key, trials, draws in plan_rows:
+        rows = [outcome(lines[t.id], w) for t, w in zip(trials, draws)]
+        base = rows[0] if n == 0 else base
+        doc["rows"][key] = rows
+        print(row(scen, err, n, rows, base), flush=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(doc, indent=1) + "\n")
     print(f"written {a.out}")

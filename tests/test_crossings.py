@@ -32,11 +32,10 @@ def test_three_walkers_crossing_95_percent_succeed(name):
     scn = load_scenario(SCENARIOS / f"{name}.yaml")
     pb = build_problem(scn)
     pr = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False)
-    rows = []
-    for seed in range(SEEDS):
-        walkers = bw.crossings(pb, pr.path_xy_m, limits_from(scn.controller), WALKERS, np.random.default_rng(1000 * WALKERS + seed))
-        assert len(walkers) == WALKERS
-        rows.append(bw.run(name, walkers))
+    draws = [bw.crossings(pb, pr.path_xy_m, limits_from(scn.controller), WALKERS, np.random.default_rng(1000 * WALKERS + seed))
+             for seed in range(SEEDS)]
+    assert all(len(w) == WALKERS for w in draws)
+    rows = bw.run_draws(name, draws, workers=2)  # the sweep engine's pool: each run is seeded, the count is the same
     ok = sum(r["success"] for r in rows)
     assert ok >= 0.95 * SEEDS, [(i, r["status"], r["walker_collisions"], r["avoidable_collisions"]) for i, r in enumerate(rows) if not r["success"]]
     # a run the robot could have saved by stopping is a failure, whatever else it did

@@ -29,12 +29,14 @@ class Engine(Protocol):
     def close(self) -> None: ...
 
 
+#: a worker is one core: BLAS and OpenMP pools are sized when numpy loads, before any
+#: initializer runs, so the children are started with these in their environment
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
 def _worker_init() -> None:
     # Ctrl-C is the parent's to handle: it keeps the finished lines and stops the workers
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # a worker is one core: keep BLAS and friends from each spawning threads of their own
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
 
 
 def _call(args: tuple[Trial, TrialOptions]) -> dict:
@@ -54,7 +56,16 @@ class PoolEngine:
     def run(self, trials: Sequence[Trial], opts: TrialOptions) -> Iterator[dict]:
         if not trials:
             return
-        self._pool = mp.get_context("spawn").Pool(min(self.workers, len(trials)), initializer=_worker_init)
+        saved = {k: os.environ.get(k) for k in ONE_THREAD}
+        os.environ.update({k: os.environ.get(k) or v for k, v in ONE_THREAD.items()})
+        try:
+            self._pool = mp.get_context("spawn").Pool(min(self.workers, len(trials)), initializer=_worker_init)
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
         yield from self._pool.imap_unordered(_call, [(t, opts) for t in trials], chunksize=1)
         self._pool.close()
         self._pool.join()
