@@ -20,8 +20,7 @@ import argparse
 import json
 from pathlib import Path
 
-from gaplan_mj.config import load_scenario
-from gaplan_mj.run import plan_and_drive
+from gaplan_mj.sweep.engines import run_all
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,30 +60,37 @@ def main():
     ap.add_argument("--quick", action="store_true", help="the issue's magnitudes only")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override for every run "
                     "(e.g. robot.sensors.ideal=true: the table with ideal sensors)")
+    ap.add_argument("--workers", type=int, default=2, help="processes (every run is seeded: the table does not depend on it)")
     args = ap.parse_args()
     res: dict = {}
     rows = []
+    plan_cells = []  # (fault, level, cfg, [(name, overrides)])
     for fault, levels in FAULTS.items():
         for level, over in (levels[:2] if args.quick and fault == "left wheel radius" else levels[:1] if args.quick else levels):
-            cells = []
             for cfg, extra in CONFIGS.items():
-                reached = touched = 0
-                for name in ("s1", "s2", "s3"):
-                    this = over[name] if isinstance(over, dict) else over
-                    scn = load_scenario(ROOT / "scenarios" / f"{name}.yaml", [o for o in (this, *extra, *args.set) if o])
-                    _, _, r = plan_and_drive(scn)
-                    res.setdefault(f"{fault} {level}", {}).setdefault(cfg, {})[name] = {
-                        "status": r.status, "collisions": r.collisions, "final_distance_m": round(r.final_distance_m, 4),
-                        "max_crosstrack_m": round(r.max_crosstrack_m, 4), "max_pose_error_m": round(r.max_pose_error_m, 4),
-                        "odometry_drift_m": round(r.odometry_drift_m, 4), "replans": len(r.replans),
-                        "guard_stops": r.guard_stops, "reach_time_s": r.reach_time_s, "min_time_s": round(r.min_time_s, 3),
-                        "wheel_scales": None if r.wheel_scales is None else [round(k, 4) for k in r.wheel_scales]}
-                    reached += r.status == "reached"
-                    touched += r.collisions > 0
-                    print(f"{fault} {level} [{cfg}] {name}: {r.status}, {r.collisions} collisions, "
-                          f"{len(r.replans)} replans, pose error max {r.max_pose_error_m:.3f} m", flush=True)
-                cells.append(f"{reached}/3" + (f", {touched} hit a wall" if touched else ""))
-            rows.append(f"| {fault} | {level} | {cells[0]} | {cells[1]} |")
+                plan_cells.append((fault, level, cfg, [(name, [o for o in ((over[name] if isinstance(over, dict) else over), *extra, *args.set) if o])
+                                                       for name in ("s1", "s2", "s3")]))
+    # every run is a trial of the sweep engine: the CLI's run, on a pool of --workers
+    lines = iter(run_all([(ROOT / "scenarios" / f"{name}.yaml", ov) for *_, runs in plan_cells for name, ov in runs], args.workers))
+    cells: dict[tuple[str, str], list[str]] = {}
+    for fault, level, cfg, runs in plan_cells:
+        reached = touched = 0
+        for name, _ in runs:
+            line = next(lines)
+            r = line["sim"]
+            loc = r.get("localisation") or {}
+            res.setdefault(f"{fault} {level}", {}).setdefault(cfg, {})[name] = {
+                "status": line["status"], "collisions": r["collisions"], "final_distance_m": round(r["final_distance_m"], 4),
+                "max_crosstrack_m": round(r["max_crosstrack_m"], 4), "max_pose_error_m": round(r["max_pose_error_m"], 4),
+                "odometry_drift_m": round(r["odometry_drift_m"], 4), "replans": r["replans"],
+                "guard_stops": r["guard_stops"], "reach_time_s": r["reach_time_s"], "min_time_s": round(r["min_time_s"], 3),
+                "wheel_scales": [round(k, 4) for k in loc["wheel_scales"]] if loc.get("wheel_scales") else None}
+            reached += line["status"] == "reached"
+            touched += r["collisions"] > 0
+            print(f"{fault} {level} [{cfg}] {name}: {line['status']}, {r['collisions']} collisions, "
+                  f"{r['replans']} replans, pose error max {r['max_pose_error_m']:.3f} m", flush=True)
+        cells.setdefault((fault, level), []).append(f"{reached}/3" + (f", {touched} hit a wall" if touched else ""))
+    rows = [f"| {fault} | {level} | {c[0]} | {c[1]} |" for (fault, level), c in cells.items()]
     print("\n| fault | magnitude | defaults (sonar localisation) | dead reckoning alone |\n| --- | --- | --- | --- |")
     print("\n".join(rows))
     if args.out:

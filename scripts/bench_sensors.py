@@ -17,24 +17,22 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from gaplan_mj.config import load_scenario
-from gaplan_mj.run import plan_and_drive
+from gaplan_mj.sweep.engines import run_all
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results" / "bench_sensors.json"
 MAP_ERROR = "world.map_error={wall_shift_m: 0.03, clutter: 20, seed: 0}"
 
 
-def run(item) -> dict:
-    scen, overrides = item
-    _, _, r = plan_and_drive(load_scenario(ROOT / "scenarios" / f"{scen}.yaml", overrides))
-    return {"status": r.status, "reach_time_s": r.reach_time_s, "collisions": r.collisions,
-            "max_crosstrack_m": round(r.max_crosstrack_m, 4), "rms_crosstrack_m": round(r.rms_crosstrack_m, 4),
-            "max_pose_error_m": round(r.max_pose_error_m, 4), "final_distance_m": round(r.final_distance_m, 4),
-            "replans": len(r.replans), "waits": r.waits, "overrides": overrides}
+def outcome(line: dict, overrides: list[str]) -> dict:
+    """What the table shows, from a run's summary line."""
+    r = line["sim"]
+    return {"status": line["status"], "reach_time_s": r["reach_time_s"], "collisions": r["collisions"],
+            "max_crosstrack_m": round(r["max_crosstrack_m"], 4), "rms_crosstrack_m": round(r["rms_crosstrack_m"], 4),
+            "max_pose_error_m": round(r["max_pose_error_m"], 4), "final_distance_m": round(r["final_distance_m"], 4),
+            "replans": r["replans"], "waits": r["waits"], "overrides": overrides}
 
 
 def main() -> int:
@@ -50,8 +48,10 @@ def main() -> int:
             extra = [MAP_ERROR] if err else []
             cases.append((scen, err, "ideal", [["robot.sensors.ideal=true", *extra]]))
             cases.append((scen, err, "realistic", [[f"robot.sensors.seed={k}", *extra] for k in range(a.seeds)]))
-    with ProcessPoolExecutor(a.workers) as pool:
-        results = [list(pool.map(run, [(scen, ov) for ov in ovs])) for scen, _, _, ovs in cases]
+    # every run is a trial of the sweep engine (the CLI's run, seeded by its scenario)
+    runs = [(ROOT / "scenarios" / f"{scen}.yaml", ov) for scen, _, _, ovs in cases for ov in ovs]
+    lines = iter(run_all(runs, a.workers))
+    results = [[outcome(next(lines), ov) for ov in ovs] for _, _, _, ovs in cases]
     doc: dict = {"seeds": a.seeds, "rows": []}
     print("| scenario | map error | sensors | reached | with a collision | reach time (median) | max crosstrack | rms crosstrack (median) | max pose error |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")

@@ -40,7 +40,7 @@ from gaplan_mj.config import load_scenario
 from gaplan_mj.nav.profile import limits_from, profile
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
-from gaplan_mj.sweep.engines import PoolEngine
+from gaplan_mj.sweep.engines import PoolEngine, run_all
 from gaplan_mj.sweep.spec import Case, Setting, Trial
 from gaplan_mj.sweep.trial import TrialOptions
 
@@ -121,9 +121,8 @@ def outcome(line: dict, walkers: list[dict]) -> dict:
 
 def run_draws(scen: str, draws: list[list[dict]], extra: list[str] = (), workers: int = 2) -> list[dict]:
     """The outcome of ``scen`` with each draw of walkers, on a pool of ``workers``."""
-    trials = [trial(scen, f"draw {k}", w, extra) for k, w in enumerate(draws)]
-    lines = {ln["trial"]["id"]: ln for ln in PoolEngine(workers).run(trials, TrialOptions(reference=False))}
-    return [outcome(lines[t.id], w) for t, w in zip(trials, draws)]
+    runs = [(SC / f"{scen}.yaml", ([f"world.walkers={json.dumps(w)}"] if w else []) + list(extra)) for w in draws]
+    return [outcome(ln, w) for ln, w in zip(run_all(runs, workers), draws)]
 
 
 def row(scen: str, err: str, n: int, rows: list[dict], base: dict) -> str:

@@ -3,7 +3,6 @@ Ray give the same lines), resuming after Ctrl-C without redoing a trial, the rep
 figures against the lines they come from, and a small Optuna study."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -12,9 +12,10 @@ import multiprocessing as mp
 import os
 import signal
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Protocol
 
-from .spec import Trial
+from .spec import Case, Setting, Trial
 from .trial import TrialOptions, run_trial
 
 
@@ -116,3 +117,15 @@ class RayEngine:
             self._ray.cancel(ref, force=True)
         self._pending = []
         self._ray.shutdown()
+
+
+def run_all(runs: Sequence[tuple[Path, Sequence[str]]], workers: int = 2, opts: TrialOptions = TrialOptions(reference=False)) -> list[dict]:
+    """Each ``(scenario file, overrides)`` as a trial (the scenario's own seed unless an
+    override sets one) on a pool of ``workers``: their lines in the order given. For the
+    bench scripts, which keep tables of their own."""
+    trials = [Trial(Case(Path(p).stem, Path(p).resolve()), Setting(f"run {k}", tuple(ov)), None) for k, (p, ov) in enumerate(runs)]
+    got = {ln["trial"]["id"]: ln for ln in PoolEngine(workers).run(trials, opts)}
+    bad = [ln for ln in got.values() if ln.get("status") in ("error", "bad_input")]
+    if bad:
+        raise RuntimeError(f"{bad[0]['trial']['id']}: {bad[0].get('error')}")
+    return [got[t.id] for t in trials]

@@ -75,7 +75,8 @@ def _table(agg: dict, driven: bool) -> list[str]:
         cols += ["median_reach_s", "collisions", "median_max_crosstrack_m"]
     rows = ["| setting | " + " | ".join(c.replace("_", " ") for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
     for name, a in agg.items():
-        vals = [f"{a['success']}/{a['trials']}" if c == "success" else _fmt(a[c]) for c in cols]
+        vals = [f"{a['success']}/{a['trials']}" if c == "success" else f"{a[c]:g}" if c == "median_generations" and a[c] is not None
+                else _fmt(a[c]) for c in cols]
         rows.append(f"| {name} | " + " | ".join(vals) + " |")
     return rows
 
