@@ -127,11 +127,28 @@ def _assign(key: str, value) -> str:
     return f"{key}={json.dumps(value)}"
 
 
+def scores(plans: list[tuple[bool, float, float, float | None, float]], objective: str) -> dict:
+    """The objective and its companions over ``(feasible, length_m, min_time_s,
+    reference_m, plan_s)`` per plan (a failed plan, or one without a reference, counts
+    `FAIL_RATIO`)."""
+    ratios, times = [], []
+    for ok, length, t, ref, _ in plans:
+        good = bool(ok and ref)
+        ratios.append(length / ref if good else FAIL_RATIO)
+        times.append(t / (ref / Limits().v_max) if good and t is not None and math.isfinite(t) else FAIL_RATIO)
+    success = sum(p[0] for p in plans) / len(plans)
+    out = {"median_ratio": statistics.median(ratios), "median_traversal_ratio": statistics.median(times), "success_rate": success,
+           "median_plan_s": statistics.median(p[4] for p in plans), "problems": len(plans)}
+    out["value"] = {"median_ratio": out["median_ratio"], "traversal_time": out["median_traversal_ratio"], "success_rate": success}[objective]
+    return out
+
+
 def evaluate(problems: SweepSpec, overrides: tuple[str, ...], objective: str, on_progress=None) -> dict:
-    """Plan every (case, seed) of ``problems`` with ``overrides``; the objective and the
-    per-problem ratios. ``on_progress(step, value)`` is called every `REPORT_EVERY`
-    generations with the running mean of best fitness / reference (may raise to stop)."""
-    ratios, times, feasible = [], [], []
+    """Plan every (case, seed) of ``problems`` with ``overrides``, in turn, in this
+    process: the objective and its companions (`scores`). ``on_progress(step, value)``
+    is called every `REPORT_EVERY` generations with the running mean of best fitness /
+    reference (it may raise to stop the trial)."""
+    plans: list[tuple[bool, float, float, float | None, float]] = []
     built: dict = {}
     trials = [Trial(c, Setting("tune", problems.common + overrides), s) for c in problems.cases for s in problems.seeds]
     for k, t in enumerate(trials):
@@ -144,20 +161,39 @@ def evaluate(problems: SweepSpec, overrides: tuple[str, ...], objective: str, on
         cb = None
         if on_progress is not None and ref:
             g_max = max(scn.planner.max_generations, 1)
+            done = [min(p[1] / p[3], FAIL_RATIO) if p[0] and p[3] else FAIL_RATIO for p in plans]
 
-            def cb(g, X, F, k=k, ref=ref, g_max=g_max):
+            def cb(g, X, F, k=k, ref=ref, g_max=g_max, done=done):
                 if g % REPORT_EVERY == 0:
                     now = min(float(F.min()) / ref, FAIL_RATIO)
-                    on_progress(k * (g_max + 1) + min(g, g_max), (sum(ratios) + now) / (len(ratios) + 1))
+                    on_progress(k * (g_max + 1) + min(g, g_max), (sum(done) + now) / (len(done) + 1))
         pr = plan(pb, scn.planner, np.random.default_rng(scn.planner.seed), keep_population=False, on_generation=cb)
-        ok = bool(pr.feasible and ref)
-        feasible.append(bool(pr.feasible))
-        ratios.append(pr.length_m / ref if ok else FAIL_RATIO)
-        times.append(pr.min_time_s / (ref / Limits().v_max) if ok and math.isfinite(pr.min_time_s) else FAIL_RATIO)
-    value = {"median_ratio": statistics.median(ratios), "traversal_time": statistics.median(times),
-             "success_rate": sum(feasible) / len(feasible)}[objective]
-    return {"value": value, "median_ratio": statistics.median(ratios), "median_traversal_ratio": statistics.median(times),
-            "success_rate": sum(feasible) / len(feasible), "problems": len(trials)}
+        plans.append((bool(pr.feasible), pr.length_m, pr.min_time_s, ref, pr.time_s))
+    return scores(plans, objective)
+
+
+def compare(problems: SweepSpec, settings: list[tuple[str, tuple[str, ...]]], objective: str, workers: int) -> dict:
+    """Each setting on every (case, seed) of ``problems``, as plan-only trials of the
+    sweep engine on ``workers`` processes: ``{label: scores}``. The same plans as
+    `evaluate` (the same seeds, the same generator), in parallel."""
+    from .engines import PoolEngine
+    from .trial import TrialOptions
+
+    trials = [Trial(c, Setting(label, problems.common + ovs), s) for label, ovs in settings for c in problems.cases for s in problems.seeds]
+    lines = {ln["trial"]["id"]: ln for ln in PoolEngine(workers).run(trials, TrialOptions(sim=False))}
+    out = {}
+    for label, _ in settings:
+        plans = []
+        for t in trials:
+            if t.setting.name != label:
+                continue
+            ln = lines[t.id]
+            if ln["status"] in ("error", "bad_input"):
+                raise ConfigError(f"{problems.path}: {t.id}: {ln.get('error')}")
+            p = ln.get("plan") or {}
+            plans.append((bool(p.get("feasible")), p.get("length_m"), p.get("min_time_s"), ln["trial"].get("reference_m"), p.get("time_s", 0.0)))
+        out[label] = scores(plans, objective)
+    return out
 
 
 def _objective(spec: TuneSpec):
@@ -242,18 +278,17 @@ def run_study(spec: TuneSpec, out_dir: Path, *, workers: int = 1, quiet: bool = 
         raise ConfigError(f"{spec.path}: no Optuna trial completed; see {db}")
     best = study.best_trial
     best_ovs = tuple(_assign(k, v) for k, v in best.params.items())
-    table = {"tuned": {}, "holdout": {}}
-    for label, ovs in [("best", best_ovs)] + [(s.name, s.overrides) for s in spec.compare]:
-        table["tuned"][label] = evaluate(spec.problems, ovs, spec.objective)
-        if spec.holdout is not None:
-            table["holdout"][label] = evaluate(spec.holdout, ovs, spec.objective)
+    settings = [("best", best_ovs)] + [(c.name, c.overrides) for c in spec.compare]
+    table = {"tuned": compare(spec.problems, settings, spec.objective, workers)}
+    if spec.holdout is not None:
+        table["holdout"] = compare(spec.holdout, settings, spec.objective, workers)
     pruned = sum(t.state == optuna.trial.TrialState.PRUNED for t in study.trials)
     lines = [f"study {spec.name}: {len(done)} complete, {pruned} pruned, in {time.perf_counter() - t0:.0f} s; "
              f"objective {spec.objective} ({OBJECTIVES[spec.objective]})", f"best: {best.params} -> {best.value:.4f}"]
     for part, rows in table.items():
         for label, r in rows.items():
             lines.append(f"  {part:8s} {label:28s} median ratio {r['median_ratio']:.4f}, traversal ratio {r['median_traversal_ratio']:.4f}, "
-                         f"success {r['success_rate']:.3f} over {r['problems']} plans")
+                         f"success {r['success_rate']:.3f} over {r['problems']} plans, median plan {r['median_plan_s']:.2f} s")
     result = {"study": spec.name, "objective": spec.objective, "best_params": best.params, "best_value": best.value,
               "complete": len(done), "pruned": pruned, "table": table,
               "trials": [{"number": t.number, "state": t.state.name, "value": t.value, "params": t.params, **t.user_attrs}
