@@ -176,6 +176,20 @@ def test_the_report_is_the_lines_medians(small, tmp_path):
     log = (tmp_path / "s" / "ompl_logs" / "s1.log").read_text()
     assert "2 planners" in log and log.count("2 runs") == 2 and "planner.population=30" in log
     assert (tmp_path / "s" / "report.png").stat().st_size > 10_000
+    try:
+        import ompl  # noqa: F401 - the dev extra ships OMPL's own log parser
+    except ImportError:
+        return
+    db = tmp_path / "s1.db"
+    subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", str(tmp_path / "s" / "ompl_logs" / "s1.log"), "-d", str(db)],
+                   check=True, capture_output=True)
+    import sqlite3
+
+    con = sqlite3.connect(db)
+    names = dict(con.execute("SELECT id, name FROM plannerConfigs").fetchall())
+    assert sorted(names.values()) == ["base", "planner.population=30"]
+    lengths = sorted(r[0] for r in con.execute("SELECT solution_length FROM runs"))
+    assert lengths == sorted(ln["plan"]["length_m"] for ln in lines if ln["trial"]["case"] == "s1")
 
 
 def test_a_small_study_finds_its_best_and_sets_it_against_default(tmp_path):
