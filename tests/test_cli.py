@@ -247,3 +247,27 @@ def test_summary_text_is_json_with_long_lists_on_one_line():
     assert '"history": [0, 1, 2,' in text  # 65 items: one line
     assert '"short": [\n  0,\n  1,' in text  # 64: as json.dumps(indent=1) writes it
     assert sum(1 for line in text.splitlines() if "[[0.0, -1.25], [0.5, -1.25]" in line) == 1
+
+
+def test_two_recordings_of_one_scenario_line_up_apart(tmp_path):
+    """Opened together in one viewer, pid and rpp on s1 are two recordings (their ids
+    differ with the configuration) of one application and one layout, named by what
+    tells them apart; the same run again is the same recording."""
+    from rerun.chunk import RrdReader
+
+    def record(tag, *sets):
+        args = [str(SCENARIOS / "s1.yaml"), "--no-sim", "--quiet", "--no-pictures", "--out", str(tmp_path / f"{tag}.rrd"),
+                "--summary", str(tmp_path / f"{tag}.json")]
+        assert main(args + [a for s in sets for a in ("--set", s)]) == 0
+        r = RrdReader(tmp_path / f"{tag}.rrd")
+        (rec,) = r.recordings()
+        names = [c.to_record_batch().column("RecordingInfo:name").to_pylist()[0][0]
+                 for c in r.stream().to_chunks() if str(c.entity_path) == "/__properties"]
+        return rec, names[0], len(r.blueprints())
+
+    pid, pid_name, pid_bp = record("pid", "controller.type=pid")
+    rpp, rpp_name, rpp_bp = record("rpp", "controller.type=rpp")
+    again, _, _ = record("pid_again", "controller.type=pid")
+    assert pid.application_id == rpp.application_id == "gaplan_mj" and pid_bp == rpp_bp == 1
+    assert pid.recording_id != rpp.recording_id and again.recording_id == pid.recording_id
+    assert pid_name == "s1 · seed 1 · default length · pid · realistic sensors" and rpp_name.replace("rpp", "pid") == pid_name

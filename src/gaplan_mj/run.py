@@ -56,6 +56,13 @@ def resolved_yaml(scn: Scenario) -> str:
     return yaml.safe_dump(doc, sort_keys=False)
 
 
+def recording_label(scn: Scenario) -> str:
+    """The recording's name in the viewer: what tells two runs of a scenario apart."""
+    sensors = "ideal sensors" if scn.robot.sensors.ideal else "realistic sensors"
+    return (f"{scn.name} · seed {scn.planner.seed} · {scn.planner.preset} {scn.planner.objective} · "
+            f"{scn.controller.type} · {sensors}")
+
+
 def _progress(total, desc, unit, quiet):
     from tqdm import tqdm
 
@@ -98,8 +105,10 @@ def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningPr
     if opts.rrd is not None or opts.spawn:
         from .output.recording import Recorder
 
-        rec = Recorder(opts.rrd, spawn=opts.spawn, grid=grid, name=scn.name, seed=seed)
-        rec.log_inputs(scenario_text, resolved_yaml(scn), problem.start_xy_m, problem.goal_xy_m)
+        resolved = resolved_yaml(scn)
+        rec = Recorder(opts.rrd, spawn=opts.spawn, grid=grid, name=scn.name, seed=seed, config_text=resolved, label=recording_label(scn),
+                       drive=not opts.no_sim, focus_xy_m=problem.start_xy_m)
+        rec.log_inputs(scenario_text, resolved, problem.start_xy_m, problem.goal_xy_m)
         rec.log_zones(problem.targets)
     summary = _summary_head(scn, problem, opts)
     pr = sim = None

@@ -22,64 +22,36 @@ columns, never one ``log`` call per physics step.
 
 from __future__ import annotations
 
+import hashlib
 import uuid
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
 from ..grid.maps import FREE, OCCUPIED, OccupancyGrid
 from ..robot import AMIGOBOT
+from .recording_layout import LEGEND, blueprint
 
 APP_ID = "gaplan_mj"
 #: population splines are drawn with this many samples (display only)
 POP_SAMPLES = 48
 
 
-def blueprint() -> rrb.Blueprint:
-    trail_range = rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative())
-    top = rrb.Spatial2DView(
-        name="Top view (cells)", origin="/top",
-        overrides={"top/trail": rrb.VisibleTimeRanges([trail_range]), "top/trail_walkers": rrb.VisibleTimeRanges([trail_range])},
-    )
-    world = rrb.Spatial3DView(name="MuJoCo scene (m)", origin="/world")
-    plan_plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="Fitness [cells] per generation", origin="/plots/fitness"),
-        rrb.TimeSeriesView(name="Evaluations per generation", origin="/plots/evaluations"),
-        rrb.TimeSeriesView(name="Population diversity [m]", origin="/plots/diversity"),
-        name="GA",
-    )
-    sim_plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="Crosstrack [m] / heading error [rad]", origin="/plots/tracking"),
-        rrb.TimeSeriesView(name="Wheel speed command vs encoder [rad/s]", origin="/plots/wheels"),
-        rrb.TimeSeriesView(name="Sonar ranges [m]", origin="/plots/sonar"),
-        name="Drive",
-    )
-    docs = rrb.Tabs(
-        rrb.TextDocumentView(name="Summary", origin="/summary"),
-        rrb.TextDocumentView(name="Resolved config", origin="/config/resolved"),
-        rrb.TextDocumentView(name="Scenario file", origin="/config/scenario"),
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(top, world, row_shares=[3, 2]),
-            rrb.Vertical(rrb.Tabs(plan_plots, sim_plots), docs, row_shares=[3, 1]),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=False,
-    )
-
-
 class Recorder:
     """Writes one run to an ``.rrd`` file (and optionally a live viewer).
 
-    The recording id is derived from the scenario name and seed, so the same run
-    gives the same recording.
+    The recording id is derived from the scenario name, the seed and the resolved
+    configuration, so the same run gives the same recording and two runs that differ
+    in anything open side by side in one viewer instead of merging; ``label`` is the
+    recording's name there (say what differs: scenario, seed, controller, ...). All
+    share one application id and one layout, so two recordings line up.
     """
 
-    def __init__(self, path: Path | None, *, spawn: bool, grid: OccupancyGrid, name: str, seed: int):
-        rid = uuid.uuid5(uuid.NAMESPACE_URL, f"gaplan_mj/{name}/{seed}")
+    def __init__(self, path: Path | None, *, spawn: bool, grid: OccupancyGrid, name: str, seed: int, config_text: str = "",
+                 label: str | None = None, drive: bool = True, focus_xy_m=(0.0, 0.0)):
+        digest = hashlib.sha1(config_text.encode()).hexdigest()[:16]
+        rid = uuid.uuid5(uuid.NAMESPACE_URL, f"gaplan_mj/{name}/{seed}/{digest}")
         # Batch only on the explicit flush at close: chunk order then follows the code,
         # not the batcher thread's timing, and two runs of one seed give recordings
         # `rerun rrd compare` finds equal. A live viewer wants data as it comes.
@@ -104,7 +76,9 @@ class Recorder:
                 self.spawn = False
         if sinks:
             self.rec.set_sinks(*sinks)
-        self.rec.send_blueprint(blueprint())
+        self.rec.send_recording_name(label or f"{name} seed {seed}")
+        self.rec.send_blueprint(blueprint(drive=drive, focus_xy_m=focus_xy_m))
+        self.rec.log("legend", rr.TextDocument(LEGEND, media_type="text/markdown"), static=True)
 
     # ------------------------------------------------------------ coordinates
 
@@ -219,13 +193,14 @@ class Recorder:
         h = plan.history
         if "best" in h and len(h["best"]):
             g = np.arange(len(h["best"]))
+            # also on sim_time, before the drive: the planner's wall time, ending at 0
+            # (recording_layout: why, and how the GA's plots then read on sim_time)
+            t_s = -max(plan.time_s, 1e-3) * (1.0 - g / max(g[-1], 1))
+            idx = [rr.TimeColumn("generation", sequence=g), rr.TimeColumn("sim_time", duration=t_s)]
             for key in ("best", "mean", "worst"):
-                rr.send_columns(f"plots/fitness/{key}", indexes=[rr.TimeColumn("generation", sequence=g)],
-                                columns=rr.Scalars.columns(scalars=np.minimum(h[key], 1e7)), recording=rec)
-            rr.send_columns("plots/evaluations", indexes=[rr.TimeColumn("generation", sequence=g)],
-                            columns=rr.Scalars.columns(scalars=h["evaluations"]), recording=rec)
-            rr.send_columns("plots/diversity", indexes=[rr.TimeColumn("generation", sequence=g)],
-                            columns=rr.Scalars.columns(scalars=h["diversity"]), recording=rec)
+                rr.send_columns(f"plots/fitness/{key}", indexes=idx, columns=rr.Scalars.columns(scalars=np.minimum(h[key], 1e7)), recording=rec)
+            rr.send_columns("plots/evaluations", indexes=idx, columns=rr.Scalars.columns(scalars=h["evaluations"]), recording=rec)
+            rr.send_columns("plots/diversity", indexes=idx, columns=rr.Scalars.columns(scalars=h["diversity"]), recording=rec)
         if len(plan.path_xy_m):
             rec.log("top/plan/smoothed", rr.LineStrips2D([self.px(plan.path_xy_m)], colors=[30, 90, 220], radii=1.0), static=True)
             poly = np.vstack([plan.path_xy_m[0], plan.waypoints_xy_m, plan.path_xy_m[-1]])
@@ -281,12 +256,23 @@ class Recorder:
         rays = np.stack([a, b], axis=1)  # (n*8, 2, 2)
         rr.send_columns("top/sonar", indexes=tc, columns=rr.LineStrips2D.columns(strips=list(rays)).partition([8] * n), recording=rec)
         rec.log("top/sonar", rr.LineStrips2D.from_fields(colors=[240, 200, 60, 90], radii=0.3), static=True)
+        # and each ray's 30 degree cone out to its range: the wedge a sonar hears
+        fan = np.linspace(-np.radians(15.0), np.radians(15.0), 5)
+        arc = ang[..., None] + fan  # (n, 8, 5)
+        wx, wy = ox[..., None] + rng_m[..., None] * np.cos(arc), oy[..., None] + rng_m[..., None] * np.sin(arc)
+        o = np.stack([ox, oy], -1)[:, :, None, :]
+        wedge = np.concatenate([o, np.stack([wx, wy], -1), o], axis=2)  # (n, 8, 7, 2)
+        cones = self.px(wedge.reshape(-1, 2)).reshape(n * 8, 7, 2)
+        rr.send_columns("top/sonar_cones", indexes=tc, columns=rr.LineStrips2D.columns(strips=list(cones)).partition([8] * n), recording=rec)
+        rec.log("top/sonar_cones", rr.LineStrips2D.from_fields(colors=[240, 200, 60, 60], radii=0.25), static=True)
         # 3-D robot: pose and spinning wheels
         quat = np.column_stack([np.zeros(n), np.zeros(n), np.sin(0.5 * th), np.cos(0.5 * th)])  # xyzw
         trans = np.column_stack([xy, np.full(n, 0.05)])
         rr.send_columns("world/robot", indexes=tc, columns=rr.Transform3D.columns(translation=trans, quaternion=quat), recording=rec)
         rec.log("world/robot/body", rr.Boxes3D(centers=[[-0.01, 0.0, 0.035]], half_sizes=[[0.165, 0.1395, 0.055]], colors=[185, 20, 15], fill_mode="solid"), static=True)
         rec.log("world/robot/sonar_ring", rr.Points3D([[p[0], p[1], 0.04] for p in sp], radii=0.012, colors=[215, 190, 50]), static=True)
+        rec.log("world/robot/heading", rr.Arrows3D(origins=[[0.0, 0.0, 0.1]], vectors=[[0.35, 0.0, 0.0]], colors=[250, 250, 250], radii=0.012),
+                static=True)
         for k, (name, y) in enumerate((("left_wheel", 0.5 * AMIGOBOT.track_m), ("right_wheel", -0.5 * AMIGOBOT.track_m))):
             phi = log.wheel_angle_rad[:, k]
             wq = np.column_stack([np.zeros(n), np.sin(0.5 * phi), np.zeros(n), np.cos(0.5 * phi)])

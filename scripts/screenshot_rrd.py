@@ -1,0 +1,234 @@
+"""What a person sees when they open a recording: a screenshot of rerun's web viewer in
+a real browser.
+
+    python scripts/screenshot_rrd.py runs/s2.rrd OUT.png
+    python scripts/screenshot_rrd.py a.rrd OUT.png --also b.rrd          # two recordings in one viewer
+
+The file is served with ``rerun FILE --serve-web`` (the web viewer and a gRPC proxy, on
+127.0.0.1 and free ports) and opened in headless Chromium (Debian's ``chromium``;
+WebGL through SwiftShader, so no GPU or display is needed), driven over the DevTools
+protocol (``websocket-client``). The shot is taken once the viewer has loaded the data
+and two frames a second apart are the same: the page as it opens, which is the end of
+the drive on ``sim_time``. It prints how many strongly coloured pixels each panel of the
+layout holds (`PANELS`), which is what the test checks.
+
+Not done: shots halfway and at the start. The served viewer takes no time from its URL
+(a ``#when=`` fragment is honoured for files and servers, not for the SDK's proxy), the
+proxy does not implement `rerun.experimental.ViewerClient.set_time` ("Unimplemented"),
+and clicks sent through the DevTools protocol onto the time panel's ruler did not move
+the cursor. Exit 2 if Chromium, ``websocket-client`` or the file is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import io
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.parse
+import urllib.request
+from pathlib import Path
+
+WIDTH, HEIGHT = 1600, 1000
+CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
+
+
+def find_chromium() -> str | None:
+    for name in CHROMIUM:
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """End a process and all it started (``rerun`` is a launcher of the viewer binary,
+    Chromium a tree of processes): its whole session."""
+    import signal
+
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=10)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def wait_http(url: str, timeout_s: float) -> None:
+    end = time.monotonic() + timeout_s
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=2):
+                return
+        except OSError:
+            if time.monotonic() > end:
+                raise RuntimeError(f"{url} did not answer within {timeout_s:.0f} s") from None
+            time.sleep(0.2)
+
+
+class Browser:
+    """Headless Chromium over the DevTools protocol; each `open` is a new tab, started at
+    its URL (a tab navigated across origins is swapped for another target)."""
+
+    def __init__(self, exe: str, width: int, height: int):
+        self.profile = tempfile.mkdtemp(prefix="gaplan-chromium-")
+        self.port = free_port()
+        self.size = (width, height)
+        self.proc = subprocess.Popen(
+            [exe, "--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+             "--ignore-gpu-blocklist", "--no-first-run", "--hide-scrollbars", f"--window-size={width},{height}",
+             f"--remote-debugging-port={self.port}", "--remote-debugging-address=127.0.0.1", f"--user-data-dir={self.profile}", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        wait_http(f"http://127.0.0.1:{self.port}/json/version", 30)
+        self.ws = None
+        self.tab = None
+        self.n = 0
+
+    def open(self, url: str) -> None:
+        import websocket
+
+        self.close_tab()
+        req = urllib.request.Request(f"http://127.0.0.1:{self.port}/json/new?{urllib.parse.quote(url, safe='')}", method="PUT")
+        with urllib.request.urlopen(req, timeout=10) as r:
+            self.tab = json.load(r)
+        self.ws = websocket.create_connection(self.tab["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
+        self.call("Emulation.setDeviceMetricsOverride", width=self.size[0], height=self.size[1], deviceScaleFactor=1, mobile=False)
+
+    def call(self, method: str, **params):
+        self.n += 1
+        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self.n:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+
+    def shot(self):
+        from PIL import Image
+
+        data = self.call("Page.captureScreenshot", format="png")["data"]
+        return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+
+    def close_tab(self) -> None:
+        if self.ws is not None:
+            self.ws.close()
+            self.ws = None
+        if self.tab is not None:
+            urllib.request.urlopen(f"http://127.0.0.1:{self.port}/json/close/{self.tab['id']}", timeout=10).close()
+            self.tab = None
+
+    def close(self) -> None:
+        try:
+            self.close_tab()
+        finally:
+            stop(self.proc)
+            shutil.rmtree(self.profile, ignore_errors=True)
+
+
+def settled(browser: Browser, timeout_s: float, min_s: float = 4.0):
+    """The page once the viewer shows data and two frames 1 s apart are the same."""
+    import numpy as np
+
+    t0 = time.monotonic()
+    prev = None
+    while True:
+        img = browser.shot()
+        a = np.asarray(img)
+        busy = len(np.unique(a.reshape(-1, 3)[::97], axis=0)) > 60  # the loading screen is two colours and a line of text
+        if prev is not None and busy and time.monotonic() - t0 > min_s and np.abs(a.astype(int) - prev).mean() < 0.05:
+            return img
+        if time.monotonic() - t0 > timeout_s:
+            return img
+        prev = a.astype(int)
+        time.sleep(1.0)
+
+
+#: the panels of the layout (`gaplan_mj.output.recording_layout`) as fractions of a
+#: 1600 x 1000 page of rerun 0.41's web viewer with its side panels collapsed: the
+#: viewport runs from 0.04 to 0.855 of the height (top bar, time panel), split 3 : 2
+#: across; the right column is 3 : 1 plots over documents, the plots GA | Drive, three each
+PANELS = {
+    "top view": (0.0, 0.045, 0.60, 0.52), "3-D scene": (0.0, 0.54, 0.30, 0.85), "3-D following": (0.30, 0.54, 0.60, 0.85),
+    "GA fitness": (0.60, 0.045, 0.80, 0.24), "GA evaluations": (0.60, 0.245, 0.80, 0.44), "GA diversity": (0.60, 0.45, 0.80, 0.645),
+    "drive tracking": (0.80, 0.045, 1.0, 0.24), "drive wheels": (0.80, 0.245, 1.0, 0.44), "drive sonar": (0.80, 0.45, 1.0, 0.645),
+}
+
+
+def coloured_pixels(img, box: tuple[float, float, float, float]) -> int:
+    """How many strongly coloured pixels (curves, paths, the robot: not the white or
+    grey of an empty plot, its grid and its text) lie in ``box``'s inner part, right of
+    where the plot legends sit."""
+    import numpy as np
+
+    a = np.asarray(img.convert("RGB"), int)
+    h, w, _ = a.shape
+    x0, y0, x1, y1 = box
+    bw, bh = (x1 - x0) * w, (y1 - y0) * h
+    sub = a[int(y0 * h + 0.15 * bh):int(y1 * h - 0.1 * bh), int(x0 * w + 0.4 * bw):int(x1 * w - 0.03 * bw)]
+    return int(((sub.max(axis=2) - sub.min(axis=2)) > 40).sum())
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("rrd", type=Path)
+    ap.add_argument("out", type=Path)
+    ap.add_argument("--also", type=Path, action="append", default=[], help="another recording to open in the same viewer")
+    ap.add_argument("--size", default=f"{WIDTH}x{HEIGHT}", help="window size in pixels (default 1600x1000)")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the viewer per shot")
+    args = ap.parse_args(argv)
+    exe = find_chromium()
+    if exe is None:
+        print("screenshot_rrd: no Chromium found (apt-get install chromium)", file=sys.stderr)
+        return 2
+    try:
+        import websocket  # noqa: F401
+    except ImportError:
+        print("screenshot_rrd: websocket-client is not installed (pip install -e '.[dev]')", file=sys.stderr)
+        return 2
+    for f in [args.rrd, *args.also]:
+        if not f.is_file():
+            print(f"screenshot_rrd: {f}: no such recording", file=sys.stderr)
+            return 2
+    w, h = (int(x) for x in args.size.lower().split("x"))
+    web, grpc = free_port(), free_port()
+    server = subprocess.Popen([sys.executable, "-m", "rerun", *map(str, [args.rrd, *args.also]), "--serve-web", "--bind", "127.0.0.1",
+                               "--web-viewer-port", str(web), "--port", str(grpc)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "0"},
+                              start_new_session=True)
+    browser = None
+    try:
+        wait_http(f"http://127.0.0.1:{web}/", 30)
+        browser = Browser(exe, w, h)
+        browser.open(f"http://127.0.0.1:{web}/?url={urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')}")
+        img = settled(browser, args.timeout)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        img.save(args.out)
+        written = [str(args.out)]
+        counts = {name: coloured_pixels(img, box) for name, box in PANELS.items()}
+        print("coloured pixels per panel: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+        print("wrote " + ", ".join(written))
+    finally:
+        if browser is not None:
+            browser.close()
+        stop(server)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
