@@ -34,6 +34,8 @@ from ..robot import AMIGOBOT
 from .recording_layout import LEGEND, blueprint
 
 APP_ID = "gaplan_mj"
+#: the GA's generations are drawn on sim_time over this span before the drive [s]
+PLANNING_SPAN_S = 1.0
 #: population splines are drawn with this many samples (display only)
 POP_SAMPLES = 48
 
@@ -193,9 +195,10 @@ class Recorder:
         h = plan.history
         if "best" in h and len(h["best"]):
             g = np.arange(len(h["best"]))
-            # also on sim_time, before the drive: the planner's wall time, ending at 0
-            # (recording_layout: why, and how the GA's plots then read on sim_time)
-            t_s = -max(plan.time_s, 1e-3) * (1.0 - g / max(g[-1], 1))
+            # also on sim_time, drawn over the second before the drive (recording_layout:
+            # why, and how the GA's plots then read on sim_time); a fixed span, not the
+            # planner's wall time, so two runs of one seed still give equal recordings
+            t_s = -PLANNING_SPAN_S * (1.0 - g / max(g[-1], 1))
             idx = [rr.TimeColumn("generation", sequence=g), rr.TimeColumn("sim_time", duration=t_s)]
             for key in ("best", "mean", "worst"):
                 rr.send_columns(f"plots/fitness/{key}", indexes=idx, columns=rr.Scalars.columns(scalars=np.minimum(h[key], 1e7)), recording=rec)

@@ -5,9 +5,10 @@ What a person sees on opening the file decides the layout:
 
 * **The active timeline is ``sim_time``** (the time panel's, when the run drove), and
   every panel reads on it. The GA's curves live on ``generation``, but they are logged
-  on ``sim_time`` as well, at negative times — the planning, in the planner's own wall
-  time, before the drive starts at 0 — and each GA plot shows ``sim_time`` only up to
-  0, so its axes fit the GA and not the drive. The pinned rerun (0.41) cannot bind a
+  on ``sim_time`` as well, at negative times — the planning drawn over the second
+  before the drive starts at 0 (a display span, not the planner's wall time, which
+  would make two runs of one seed give different recordings) — and each GA plot shows
+  ``sim_time`` only up to 0, so its axes fit the GA and not the drive. The pinned rerun (0.41) cannot bind a
   view to a timeline of its own: a view's visible time range is per timeline, which is
   what makes this work on both (on ``generation`` the range does not apply).
 * **A second 3-D view follows the robot**: its origin is ``/world/robot``, so the view
