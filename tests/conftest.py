@@ -5,6 +5,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
+
+
+def load_script(name: str):
+    """A script of ``scripts/`` as a module (they are not a package), for the tests that
+    check what a bench or tool does with its own code."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"gaplan_script_{name}", ROOT / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 MAPS = SCENARIOS / "maps"
 
 

@@ -4,12 +4,10 @@ succeed (the goal reached, no wall touched, no collision stopping could have
 avoided). The same crossings and judge as `scripts/bench_world.py`, which this loads;
 each run is seeded, so the count is the bench's, not a sample of it."""
 
-import importlib.util
-
 import numpy as np
 import pytest
 
-from conftest import ROOT, SCENARIOS
+from conftest import SCENARIOS, load_script
 from gaplan_mj.config import load_scenario
 from gaplan_mj.nav.profile import limits_from
 from gaplan_mj.planner.problem import build_problem
@@ -20,10 +18,7 @@ WALKERS = 3
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("gaplan_bench_world", ROOT / "scripts" / "bench_world.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("bench_world")
 
 
 @pytest.mark.parametrize("name", ["s1", "s2", "s3"])

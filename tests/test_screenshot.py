@@ -6,14 +6,13 @@ panel (`scripts/screenshot_rrd.py`'s ``PANELS``, the blueprint's layout). Skippe
 the reason, where Chromium or websocket-client is not installed (``.ci/run`` installs
 Chromium)."""
 
-import importlib.util
 import shutil
 import subprocess
 import sys
 
 import pytest
 
-from conftest import ROOT, SCENARIOS
+from conftest import ROOT, SCENARIOS, load_script
 from gaplan_mj.cli import main
 
 #: strongly coloured pixels a panel must hold: a plot's curve across the part checked
@@ -23,10 +22,7 @@ MIN_VIEW = 500
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("gaplan_screenshot_rrd", ROOT / "scripts" / "screenshot_rrd.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("screenshot_rrd")
 
 
 @pytest.mark.skipif(not any(shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome")),
