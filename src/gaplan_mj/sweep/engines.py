@@ -80,9 +80,9 @@ class PoolEngine:
 
 
 class RayEngine:
-    """Ray tasks of one CPU each. ``address``: ``auto`` starts a local Ray (or joins the
-    one ``ray start`` left running on this machine); anything else is a cluster's address
-    (``ray://host:10001`` or ``host:6379``). Every node needs gaplan_mj installed."""
+    """Ray tasks of one CPU each. ``address``: ``auto`` starts a local Ray of ``workers``
+    CPUs (default: all); anything else is a running cluster's address (``ray://host:10001``
+    or ``host:6379``). Every node needs gaplan_mj installed."""
 
     name = "ray"
 
