@@ -2,7 +2,7 @@
 a real browser.
 
     python scripts/screenshot_rrd.py runs/s2.rrd OUT.png
-    python scripts/screenshot_rrd.py a.rrd OUT.png --also b.rrd          # two recordings in one viewer
+    python scripts/screenshot_rrd.py a.rrd OUT.png --also b.rrd          # two recordings side by side
 
 The file is served with ``rerun FILE --serve-web`` (the web viewer and a gRPC proxy, on
 127.0.0.1 and free ports) and opened in headless Chromium (Debian's ``chromium``;
@@ -10,13 +10,16 @@ WebGL through SwiftShader, so no GPU or display is needed), driven over the DevT
 protocol (``websocket-client``). The shot is taken once the viewer has loaded the data
 and two frames a second apart are the same: the page as it opens, which is the end of
 the drive on ``sim_time``. It prints how many strongly coloured pixels each panel of the
-layout holds (`PANELS`), which is what the test checks.
+layout holds (`PANELS`), which is what the test checks. With ``--also``, each further
+recording is served and shot the same way and the shots are set side by side in one
+picture: one application, one layout, so the panels line up.
 
 Not done: shots halfway and at the start. The served viewer takes no time from its URL
 (a ``#when=`` fragment is honoured for files and servers, not for the SDK's proxy), the
 proxy does not implement `rerun.experimental.ViewerClient.set_time` ("Unimplemented"),
 and clicks sent through the DevTools protocol onto the time panel's ruler did not move
-the cursor. Exit 2 if Chromium, ``websocket-client`` or the file is missing.
+the cursor. (One viewer page holding both recordings shows one at a time, hence the
+pages side by side.) Exit 2 if Chromium, ``websocket-client`` or the file is missing.
 """
 
 from __future__ import annotations
@@ -184,11 +187,29 @@ def coloured_pixels(img, box: tuple[float, float, float, float]) -> int:
     return int(((sub.max(axis=2) - sub.min(axis=2)) > 40).sum())
 
 
+def shoot(browser: Browser, rrd: Path, timeout_s: float):
+    """``rrd`` as its web viewer shows it on open: served by a ``rerun --serve-web`` of
+    its own, the page shot once it has settled."""
+    web, grpc = free_port(), free_port()
+    server = subprocess.Popen([sys.executable, "-m", "rerun", str(rrd), "--serve-web", "--bind", "127.0.0.1",
+                               "--web-viewer-port", str(web), "--port", str(grpc)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "0"},
+                              start_new_session=True)
+    try:
+        wait_http(f"http://127.0.0.1:{web}/", 30)
+        browser.open(f"http://127.0.0.1:{web}/?url={urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')}")
+        return settled(browser, timeout_s)
+    finally:
+        browser.close_tab()
+        stop(server)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("rrd", type=Path)
     ap.add_argument("out", type=Path)
-    ap.add_argument("--also", type=Path, action="append", default=[], help="another recording to open in the same viewer")
+    ap.add_argument("--also", type=Path, action="append", default=[],
+                    help="another recording, shot the same way and set beside the first (e.g. pid against rpp)")
     ap.add_argument("--size", default=f"{WIDTH}x{HEIGHT}", help="window size in pixels (default 1600x1000)")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the viewer per shot")
     args = ap.parse_args(argv)
@@ -206,27 +227,25 @@ def main(argv: list[str] | None = None) -> int:
             print(f"screenshot_rrd: {f}: no such recording", file=sys.stderr)
             return 2
     w, h = (int(x) for x in args.size.lower().split("x"))
-    web, grpc = free_port(), free_port()
-    server = subprocess.Popen([sys.executable, "-m", "rerun", *map(str, [args.rrd, *args.also]), "--serve-web", "--bind", "127.0.0.1",
-                               "--web-viewer-port", str(web), "--port", str(grpc)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "0"},
-                              start_new_session=True)
-    browser = None
+    shots = []
+    browser = Browser(exe, w, h)
     try:
-        wait_http(f"http://127.0.0.1:{web}/", 30)
-        browser = Browser(exe, w, h)
-        browser.open(f"http://127.0.0.1:{web}/?url={urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')}")
-        img = settled(browser, args.timeout)
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        img.save(args.out)
-        written = [str(args.out)]
-        counts = {name: coloured_pixels(img, box) for name, box in PANELS.items()}
-        print("coloured pixels per panel: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
-        print("wrote " + ", ".join(written))
+        for rrd in [args.rrd, *args.also]:
+            shots.append(shoot(browser, rrd, args.timeout))
+            counts = {name: coloured_pixels(shots[-1], box) for name, box in PANELS.items()}
+            print(f"{rrd}: coloured pixels per panel: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     finally:
-        if browser is not None:
-            browser.close()
-        stop(server)
+        browser.close()
+    img = shots[0]
+    if len(shots) > 1:  # side by side, one viewer page each: the same layout lines up
+        from PIL import Image
+
+        img = Image.new("RGB", (w * len(shots), h), "white")
+        for k, shot in enumerate(shots):
+            img.paste(shot, (k * w, 0))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    img.save(args.out)
+    print(f"wrote {args.out}")
     return 0
 
 
