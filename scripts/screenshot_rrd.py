@@ -1,25 +1,30 @@
-"""What a person sees when they open a recording: a screenshot of rerun's web viewer in
-a real browser.
+"""What a person sees when they open a recording: screenshots of rerun's web viewer in a
+real browser.
 
-    python scripts/screenshot_rrd.py runs/s2.rrd OUT.png
-    python scripts/screenshot_rrd.py a.rrd OUT.png --also b.rrd          # two recordings side by side
+    python scripts/screenshot_rrd.py runs/s2.rrd OUT.png                       # as it opens
+    python scripts/screenshot_rrd.py runs/s2.rrd OUT.png --at open,start,half,end
+    python scripts/screenshot_rrd.py a.rrd OUT.png --also b.rrd                # side by side
 
 The file is served with ``rerun FILE --serve-web`` (the web viewer and a gRPC proxy, on
 127.0.0.1 and free ports) and opened in headless Chromium (Debian's ``chromium``;
 WebGL through SwiftShader, so no GPU or display is needed), driven over the DevTools
-protocol (``websocket-client``). The shot is taken once the viewer has loaded the data
-and two frames a second apart are the same: the page as it opens, which is the end of
-the drive on ``sim_time``. It prints how many strongly coloured pixels each panel of the
-layout holds (`PANELS`), which is what the test checks. With ``--also``, each further
-recording is served and shot the same way and the shots are set side by side in one
-picture: one application, one layout, so the panels line up.
+protocol (``websocket-client``). A shot is taken once the viewer has loaded the data and
+two frames a second apart are the same. ``--at``: ``open`` is the page as it opens (the
+end of the drive on ``sim_time``); ``start``, ``half`` and ``end`` put the time cursor at
+0, half and all of the drive, paused. Several shots are written as ``OUT-<at>.png``.
+It prints how many strongly coloured pixels each panel of the layout holds (`PANELS`),
+which is what the test checks. With ``--also``, each further recording is served and
+shot the same way and the shots set side by side: one application, one layout, so the
+panels line up (one viewer page holding both shows one at a time).
 
-Not done: shots halfway and at the start. The served viewer takes no time from its URL
-(a ``#when=`` fragment is honoured for files and servers, not for the SDK's proxy), the
-proxy does not implement `rerun.experimental.ViewerClient.set_time` ("Unimplemented"),
-and clicks sent through the DevTools protocol onto the time panel's ruler did not move
-the cursor. (One viewer page holding both recordings shows one at a time, hence the
-pages side by side.) Exit 2 if Chromium, ``websocket-client`` or the file is missing.
+The time cursor: the served viewer takes no time from its URL (a ``#when=`` fragment is
+for files and servers, not the SDK's proxy), and the proxy does not implement
+`rerun.experimental.ViewerClient.set_time`. The page's own viewer does: its ``WebHandle``
+answers ``viewer_control`` with the Viewer Control API's encoded requests, the same
+``set_time_cursor`` the Python client sends. A script added before the page's own
+(`HOOK`) keeps the handle when the viewer starts, and `set_time_request` encodes the
+request (field numbers of rerun 0.41's ``viewer_control.proto``). Exit 2 if Chromium,
+``websocket-client`` or the file is missing.
 """
 
 from __future__ import annotations
@@ -40,6 +45,37 @@ import urllib.request
 from pathlib import Path
 
 WIDTH, HEIGHT = 1600, 1000
+#: run before the page's scripts: keep the viewer's WebHandle when it starts
+HOOK = """
+(() => { const iv = setInterval(() => { try {
+  if (typeof wasm_bindgen !== 'undefined' && wasm_bindgen.WebHandle) {
+    const p = wasm_bindgen.WebHandle.prototype, start = p.start;
+    p.start = function (...args) { window.__gaplan_handle = this; return start.apply(this, args); };
+    clearInterval(iv);
+  } } catch (e) {} }, 1); })();
+"""
+
+
+def _varint(n: int) -> bytes:
+    out = bytearray()
+    while True:
+        b, n = n & 0x7F, n >> 7
+        out.append(b | 0x80 if n else b)
+        if not n:
+            return bytes(out)
+
+
+def _field(number: int, payload: bytes | int) -> bytes:
+    if isinstance(payload, int):  # varint
+        return _varint(number << 3) + _varint(payload & ((1 << 64) - 1))
+    return _varint((number << 3) | 2) + _varint(len(payload)) + payload
+
+
+def set_time_request(timeline: str, t_ns: int) -> bytes:
+    """An encoded ``ViewerControlRequest{set_time_cursor (6): {timeline (2): {name (1)},
+    time (3): {time (1)}, play_state (5): PAUSED (1)}}``."""
+    req = _field(2, _field(1, timeline.encode())) + _field(3, _field(1, int(t_ns))) + _field(5, 1)
+    return _field(6, req)
 CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
 
 
@@ -111,6 +147,19 @@ class Browser:
             self.tab = json.load(r)
         self.ws = websocket.create_connection(self.tab["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
         self.call("Emulation.setDeviceMetricsOverride", width=self.size[0], height=self.size[1], deviceScaleFactor=1, mobile=False)
+        # the hook must run before the page's own scripts: add it, then load the page again
+        self.call("Page.enable")
+        self.call("Page.addScriptToEvaluateOnNewDocument", source=HOOK)
+        self.call("Page.reload")
+
+    def set_time(self, timeline: str, t_s: float) -> None:
+        """Put the viewer's time cursor at ``t_s`` on ``timeline``, paused."""
+        req = json.dumps(list(set_time_request(timeline, int(round(t_s * 1e9)))))
+        res = self.call("Runtime.evaluate", awaitPromise=True,
+                        expression=f"window.__gaplan_handle.viewer_control(new Uint8Array({req})).then(r => 'ok', e => 'error: ' + e)")
+        value = res.get("result", {}).get("value")
+        if value != "ok":
+            raise RuntimeError(f"set_time_cursor on {timeline} at {t_s} s: {value or res}")
 
     def call(self, method: str, **params):
         self.n += 1
@@ -187,18 +236,37 @@ def coloured_pixels(img, box: tuple[float, float, float, float]) -> int:
     return int(((sub.max(axis=2) - sub.min(axis=2)) > 40).sum())
 
 
-def shoot(browser: Browser, rrd: Path, timeout_s: float):
-    """``rrd`` as its web viewer shows it on open: served by a ``rerun --serve-web`` of
-    its own, the page shot once it has settled."""
+def drive_s(rrd: Path) -> float | None:
+    """How long the drive was [s], from the summary beside the recording (None: none)."""
+    js = rrd.with_suffix(".json")
+    if not js.is_file():
+        return None
+    return (json.loads(js.read_text()).get("sim") or {}).get("sim_time_s")
+
+
+def shoot(browser: Browser, rrd: Path, timeout_s: float, ats: list[str]) -> dict:
+    """``rrd`` as its web viewer shows it, served by a ``rerun --serve-web`` of its own:
+    ``{at: image}``, the page on open and with the cursor at each other ``at``."""
     web, grpc = free_port(), free_port()
     server = subprocess.Popen([sys.executable, "-m", "rerun", str(rrd), "--serve-web", "--bind", "127.0.0.1",
                                "--web-viewer-port", str(web), "--port", str(grpc)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "RERUN_ANALYTICS": "0"},
                               start_new_session=True)
+    shots = {}
     try:
         wait_http(f"http://127.0.0.1:{web}/", 30)
         browser.open(f"http://127.0.0.1:{web}/?url={urllib.parse.quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')}")
-        return settled(browser, timeout_s)
+        opened = settled(browser, timeout_s)
+        end = drive_s(rrd)
+        for at in ats:
+            if at == "open":
+                shots[at] = opened
+                continue
+            if end is None:
+                raise RuntimeError(f"{rrd}: no summary beside it with the drive's length ({rrd.with_suffix('.json')}); --at {at} needs one")
+            browser.set_time("sim_time", {"start": 0.0, "half": 0.5 * end, "end": end}[at])
+            shots[at] = settled(browser, timeout_s, min_s=1.5)
+        return shots
     finally:
         browser.close_tab()
         stop(server)
@@ -210,6 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("--also", type=Path, action="append", default=[],
                     help="another recording, shot the same way and set beside the first (e.g. pid against rpp)")
+    ap.add_argument("--at", default="open", help="comma-separated: open, start, half, end (default open)")
     ap.add_argument("--size", default=f"{WIDTH}x{HEIGHT}", help="window size in pixels (default 1600x1000)")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the viewer per shot")
     args = ap.parse_args(argv)
@@ -226,26 +295,36 @@ def main(argv: list[str] | None = None) -> int:
         if not f.is_file():
             print(f"screenshot_rrd: {f}: no such recording", file=sys.stderr)
             return 2
+    ats = [a.strip() for a in args.at.split(",") if a.strip()]
+    bad = [a for a in ats if a not in ("open", "start", "half", "end")]
+    if bad or not ats:
+        print(f"screenshot_rrd: --at {args.at!r}: give open, start, half or end, comma-separated", file=sys.stderr)
+        return 2
     w, h = (int(x) for x in args.size.lower().split("x"))
-    shots = []
+    per_file = []
     browser = Browser(exe, w, h)
     try:
         for rrd in [args.rrd, *args.also]:
-            shots.append(shoot(browser, rrd, args.timeout))
-            counts = {name: coloured_pixels(shots[-1], box) for name, box in PANELS.items()}
-            print(f"{rrd}: coloured pixels per panel: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+            per_file.append(shoot(browser, rrd, args.timeout, ats))
+            for at, img in per_file[-1].items():
+                counts = {name: coloured_pixels(img, box) for name, box in PANELS.items()}
+                print(f"{rrd} [{at}]: coloured pixels per panel: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     finally:
         browser.close()
-    img = shots[0]
-    if len(shots) > 1:  # side by side, one viewer page each: the same layout lines up
-        from PIL import Image
+    written = []
+    for at in ats:
+        img = per_file[0][at]
+        if len(per_file) > 1:  # side by side, one viewer page each: the same layout lines up
+            from PIL import Image
 
-        img = Image.new("RGB", (w * len(shots), h), "white")
-        for k, shot in enumerate(shots):
-            img.paste(shot, (k * w, 0))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    img.save(args.out)
-    print(f"wrote {args.out}")
+            img = Image.new("RGB", (w * len(per_file), h), "white")
+            for k, shots in enumerate(per_file):
+                img.paste(shots[at], (k * w, 0))
+        out = args.out if len(ats) == 1 else args.out.with_name(f"{args.out.stem}-{at}{args.out.suffix}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        img.save(out)
+        written.append(str(out))
+    print("wrote " + ", ".join(written))
     return 0
 
 
