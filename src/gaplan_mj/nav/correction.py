@@ -35,9 +35,7 @@ class Correction:
         their own variances ``Sd``, Jacobians ``Hp (8, 3)``, noise ``R``). Returns how
         many were used."""
         for again in (True, False):
-            Hk = Hp[idx]
-            PHt = self.P[:, :3] @ Hk.T  # (5, k)
-            S = Hk @ PHt[:3] + np.diag(R[idx])
+            PHt, S = self._gain_terms(idx, Hp, R)
             idx, PHt, S = self._joint_gate(idx, nu, Sd, Hp, R, PHt, S)
             if len(idx) == 0:
                 return 0
@@ -80,7 +78,11 @@ class Correction:
             self.used -= len(drop)
             if len(idx) == 0:
                 break
-            Hk = Hp[idx]
-            PHt = self.P[:, :3] @ Hk.T
-            S = Hk @ PHt[:3] + np.diag(R[idx])
+            PHt, S = self._gain_terms(idx, Hp, R)
         return idx, PHt, S
+
+    def _gain_terms(self, idx: np.ndarray, Hp: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``P H'`` ``(5, k)`` and the innovation covariance ``S`` ``(k, k)`` of the readings ``idx``."""
+        Hk = Hp[idx]
+        PHt = self.P[:, :3] @ Hk.T
+        return PHt, Hk @ PHt[:3] + np.diag(R[idx])
