@@ -331,17 +331,20 @@ def plan_and_drive(scn: Scenario, problem: PlanningProblem | None = None):
 WALL_CLOCK = {"wall_time_s", "time_s", "build_time_s", "realtime_factor", "timing", "cspace_cache"}
 
 
+def without_keys(doc, keys) -> object:
+    """``doc`` (nested dicts and lists) without the entries named in ``keys``, at any depth."""
+    if isinstance(doc, list):
+        return [without_keys(v, keys) for v in doc]
+    if isinstance(doc, dict):
+        return {k: without_keys(v, keys) for k, v in doc.items() if k not in keys}
+    return doc
+
+
 def _reproducible(summary: dict) -> dict:
     """The summary as stored in the recording: without wall-clock fields and output
     paths (so two runs of one seed give equal recordings), and without the long arrays
     the recording holds anyway."""
-    def strip(d):
-        if isinstance(d, list):
-            return [strip(v) for v in d]
-        if not isinstance(d, dict):
-            return d
-        return {k: strip(v) for k, v in d.items() if k not in WALL_CLOCK and k not in ("rrd", "path_world", "history")}
-    return strip(summary)
+    return without_keys(summary, WALL_CLOCK | {"rrd", "path_world", "history"})
 
 
 def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: PlanResult, sim) -> list[Path]:

@@ -37,11 +37,8 @@ def _ratio(line: dict) -> float | None:
 
 def aggregate(lines: list[dict]) -> dict:
     """``{setting: figures}`` over the lines given."""
-    by: dict[str, list[dict]] = defaultdict(list)
-    for ln in lines:
-        by[ln["trial"]["setting"]].append(ln)
     out = {}
-    for name, ls in by.items():
+    for name, ls in _by_setting(lines).items():
         ratios = [r for r in map(_ratio, ls) if r is not None]
         plans = [ln["plan"] for ln in ls if (ln.get("plan") or {}).get("feasible")]
         sims = [ln["sim"] for ln in ls if ln.get("sim")]
@@ -129,12 +126,13 @@ def write_report(sweep_dir: Path, out_dir: Path | None = None) -> tuple[list[Pat
     files = [out_dir / "report.md", out_dir / "report.json", out_dir / "report.png"]
     files[0].write_text("\n".join(md) + "\n")
     files[1].write_text(json.dumps({"settings": agg, "problem_sets": per_set, "meta": meta}, indent=1) + "\n")
-    metrics = {"length / shortest": {s: [r for r in map(_ratio, ls) if r is not None] for s, ls in _by_setting(lines).items()},
+    by = _by_setting(lines)
+    metrics = {"length / shortest": {s: [r for r in map(_ratio, ls) if r is not None] for s, ls in by.items()},
                "plan time [s]": {s: [ln["plan"]["time_s"] for ln in ls if (ln.get("plan") or {}).get("time_s") is not None]
-                                 for s, ls in _by_setting(lines).items()}}
+                                 for s, ls in by.items()}}
     if driven:
         metrics["reach time [s]"] = {s: [ln["sim"]["reach_time_s"] for ln in ls if (ln.get("sim") or {}).get("reach_time_s") is not None]
-                                     for s, ls in _by_setting(lines).items()}
+                                     for s, ls in by.items()}
     sweep_png(files[2], metrics, title=str(meta.get("sweep", "")))
     files += _ompl_logs(lines, out_dir / "ompl_logs")
     return files, "\n".join(md)

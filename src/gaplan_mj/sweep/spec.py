@@ -122,7 +122,8 @@ def _seeds(v: Any, where: str) -> tuple[int | None, ...]:
     raise _fail(where, "seeds", f"{v!r} must be a list of non-negative integers or {{count: N}}")
 
 
-def _assignment(key: str, value: Any) -> str:
+def assignment(key: str, value: Any) -> str:
+    """``KEY=VALUE`` in ``--set`` form (the value as YAML)."""
     return f"{key}={yaml.safe_dump(value, default_flow_style=True, width=math.inf).strip().removesuffix('...').strip()}"
 
 
@@ -135,7 +136,7 @@ def parse_settings(grid: Any, settings: Any, where: str) -> tuple[Setting, ...]:
         for k, vals in grid.items():
             if not isinstance(vals, list) or not vals:
                 raise _fail(where, f"grid.{k}", f"{vals!r} must be a non-empty list of values")
-            axes.append([_assignment(str(k), v) for v in vals])
+            axes.append([assignment(str(k), v) for v in vals])
         combos = [tuple(c) for c in itertools.product(*axes)]
     listed: list[tuple[str | None, tuple[str, ...]]] = [(None, ())]
     if settings is not None:

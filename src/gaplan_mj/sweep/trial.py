@@ -24,7 +24,7 @@ from ..grid.cache import default_dir
 from ..grid.cspace import THRESHOLD_TOLERANCE_M
 from ..planner import tangent
 from ..planner.problem import PlanningProblem, build_problem
-from ..run import WALL_CLOCK, RunOptions, run
+from ..run import WALL_CLOCK, RunOptions, run, without_keys
 from .spec import Trial
 
 #: the summary's long per-sample arrays, dropped unless the sweep keeps paths
@@ -114,10 +114,4 @@ VARYING = WALL_CLOCK | {"trial_wall_s", "rrd"}
 def comparable(line: dict) -> dict:
     """A line without what the wall clock and the file system decide: two engines, or
     two runs, of the same trial give equal ``comparable`` lines."""
-    def strip(d):
-        if isinstance(d, list):
-            return [strip(v) for v in d]
-        if isinstance(d, dict):
-            return {k: strip(v) for k, v in d.items() if k not in VARYING}
-        return d
-    return strip(line)
+    return without_keys(line, VARYING)

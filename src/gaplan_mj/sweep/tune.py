@@ -47,7 +47,7 @@ from ..grid.cache import default_dir
 from ..nav.profile import Limits
 from ..planner.problem import build_problem
 from ..planner.search import plan
-from .spec import Setting, SweepSpec, Trial, parse_settings, read_yaml, sweep_from_raw
+from .spec import Setting, SweepSpec, Trial, assignment, parse_settings, read_yaml, sweep_from_raw
 from .trial import reference_m, scenario_of
 
 OBJECTIVES = {"median_ratio": "minimize", "traversal_time": "minimize", "success_rate": "maximize"}
@@ -121,10 +121,6 @@ def load_tune(path: str | Path, n_trials: int | None = None) -> TuneSpec:
         holdout = sweep_from_raw({"set": raw.get("set") or [], **h, "sim": False}, p)
     return TuneSpec(str(raw.get("name") or p.stem), p.resolve(), problems, tuple(_param(str(k), v, where) for k, v in params.items()),
                     objective, n, int(raw.get("sampler_seed", 0)), compare, holdout)
-
-
-def _assign(key: str, value) -> str:
-    return f"{key}={json.dumps(value)}"
 
 
 def scores(plans: list[tuple[bool, float, float, float | None, float]], objective: str) -> dict:
@@ -208,7 +204,7 @@ def _objective(spec: TuneSpec):
                 v = trial.suggest_float(prm.key, float(prm.low), float(prm.high), log=prm.log)
             else:
                 v = trial.suggest_categorical(prm.key, list(prm.choices))
-            ovs.append(_assign(prm.key, v))
+            ovs.append(assignment(prm.key, v))
 
         def progress(step, value):
             trial.report(value, step)
@@ -277,7 +273,7 @@ def run_study(spec: TuneSpec, out_dir: Path, *, workers: int = 1, quiet: bool = 
     if not done:
         raise ConfigError(f"{spec.path}: no Optuna trial completed; see {db}")
     best = study.best_trial
-    best_ovs = tuple(_assign(k, v) for k, v in best.params.items())
+    best_ovs = tuple(assignment(k, v) for k, v in best.params.items())
     settings = [("best", best_ovs)] + [(c.name, c.overrides) for c in spec.compare]
     table = {"tuned": compare(spec.problems, settings, spec.objective, workers)}
     if spec.holdout is not None:
