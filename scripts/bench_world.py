@@ -40,9 +40,7 @@ from gaplan_mj.config import load_scenario
 from gaplan_mj.nav.profile import limits_from, profile
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
-from gaplan_mj.sweep.engines import PoolEngine, run_all
-from gaplan_mj.sweep.spec import Case, Setting, Trial
-from gaplan_mj.sweep.trial import TrialOptions
+from gaplan_mj.sweep.engines import run_all
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"
@@ -93,10 +91,9 @@ def crossings(pb, path_xy: np.ndarray, limits, n: int, rng: np.random.Generator,
     return out
 
 
-def trial(scen: str, label: str, walkers: list[dict], extra: list[str] = ()) -> Trial:
-    """The run of ``scen`` with these walkers as a sweep trial (the scenario's own seed)."""
-    ovs = ([f"world.walkers={json.dumps(walkers)}"] if walkers else []) + list(extra)
-    return Trial(Case(scen, SC / f"{scen}.yaml"), Setting(label, tuple(ovs)), None)
+def overrides(walkers: list[dict], extra: list[str] = ()) -> list[str]:
+    """The run of a scenario with these walkers (and ``extra``), as ``--set`` overrides."""
+    return ([f"world.walkers={json.dumps(walkers)}"] if walkers else []) + list(extra)
 
 
 def outcome(line: dict, walkers: list[dict]) -> dict:
@@ -121,7 +118,7 @@ def outcome(line: dict, walkers: list[dict]) -> dict:
 
 def run_draws(scen: str, draws: list[list[dict]], extra: list[str] = (), workers: int = 2) -> list[dict]:
     """The outcome of ``scen`` with each draw of walkers, on a pool of ``workers``."""
-    runs = [(SC / f"{scen}.yaml", ([f"world.walkers={json.dumps(w)}"] if w else []) + list(extra)) for w in draws]
+    runs = [(SC / f"{scen}.yaml", overrides(w, extra)) for w in draws]
     return [outcome(ln, w) for ln, w in zip(run_all(runs, workers), draws)]
 
 
@@ -162,7 +159,7 @@ def main() -> int:
     if not set(errors) <= {"off", "on"}:
         raise SystemExit(f"--map-error: {a.map_error!r}; give off, on, or off,on")
     doc: dict = {"seeds": a.seeds, "behaviour": a.behaviour, "overrides": a.set, "rows": {}}
-    plan_rows: list[tuple[str, str, int, str, list[Trial], list[list[dict]]]] = []
+    plan_rows: list[tuple[str, str, int, str, list[list[dict]], list[str]]] = []  # scenario, error, walkers, key, draws, extra
     for scen in a.scenarios.split(","):
         scn = load_scenario(SC / f"{scen}.yaml")
         pb = build_problem(scn)
@@ -170,19 +167,20 @@ def main() -> int:
         for err in errors:
             extra = list(a.set) + ([MAP_ERROR] if err == "on" else [])
             tag = "" if err == "off" else " map_error"
-            plan_rows.append((scen, err, 0, f"{scen}{tag} 0", [trial(scen, f"{err} 0", [], extra)], [[]]))
+            plan_rows.append((scen, err, 0, f"{scen}{tag} 0", [[]], extra))
             for n in counts:
                 draws = [crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, np.random.default_rng(1000 * n + seed), a.behaviour)
                          for seed in range(a.seeds)]
-                plan_rows.append((scen, err, n, f"{scen}{tag} {n}", [trial(scen, f"{err} {n} #{k}", w, extra) for k, w in enumerate(draws)], draws))
-    lines = {ln["trial"]["id"]: ln for ln in PoolEngine(a.workers).run([t for r in plan_rows for t in r[4]], TrialOptions(reference=False))}
+                plan_rows.append((scen, err, n, f"{scen}{tag} {n}", draws, extra))
+    # every run of every row on one pool, in order
+    lines = iter(run_all([(SC / f"{scen}.yaml", overrides(w, extra)) for scen, _, _, _, draws, extra in plan_rows for w in draws], a.workers))
     print("| scenario | map error | walkers | success | reached, nothing touched | avoidable collision | touched, too late to stop | "
           "walked into, standing | not reached | wall touched | min separation (median) | time within 0.45 m (median) | "
           "time within 1.2 m (median) | waits (median) | replans (median) | time lost (median) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     base = None
-    for scen, err, n, key, trials, draws in plan_rows:
-        rows = [outcome(lines[t.id], w) for t, w in zip(trials, draws)]
+    for scen, err, n, key, draws, _ in plan_rows:
+        rows = [outcome(next(lines), w) for w in draws]
         base = rows[0] if n == 0 else base
         doc["rows"][key] = rows
         print(row(scen, err, n, rows, base), flush=True)
