@@ -149,6 +149,7 @@ class Browser:
         self.call("Emulation.setDeviceMetricsOverride", width=self.size[0], height=self.size[1], deviceScaleFactor=1, mobile=False)
         # the hook must run before the page's own scripts: add it, then load the page again
         self.call("Page.enable")
+        self.call("Page.bringToFront")  # a background tab may not be given frames
         self.call("Page.addScriptToEvaluateOnNewDocument", source=HOOK)
         self.call("Page.reload")
 
@@ -171,11 +172,20 @@ class Browser:
                     raise RuntimeError(f"{method}: {msg['error']}")
                 return msg.get("result", {})
 
-    def shot(self):
+    def shot(self, tries: int = 4):
+        """The page as a PNG image. SwiftShader on a busy machine can take longer than
+        the socket's minute to give a frame while the viewer streams its data: ask again
+        (a late answer to the earlier request is told apart by its id and skipped)."""
+        import websocket
         from PIL import Image
 
-        data = self.call("Page.captureScreenshot", format="png")["data"]
-        return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+        for k in range(tries):
+            try:
+                data = self.call("Page.captureScreenshot", format="png")["data"]
+                return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+            except websocket.WebSocketTimeoutException:
+                if k == tries - 1:
+                    raise
 
     def close_tab(self) -> None:
         if self.ws is not None:
