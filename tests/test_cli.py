@@ -1,6 +1,7 @@
 """The command line of CONTRACT §1: exit codes, summary fields, the recording."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -160,11 +161,14 @@ def test_exit_130_ctrl_c_leaves_a_valid_recording(tmp_path):
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(SCENARIOS / "s2.yaml"),
                              "--set", "controller.type=p_leader", "--set", "sim.max_time=900",
                              "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     # Interrupt once the drive is under way, as its progress bar on stderr shows, however
-    # long planning took on a busy machine.
+    # long planning took on a busy machine. os.read returns what has been written (a
+    # buffered read(64) waits for 64 characters, and on a loaded machine the drive
+    # was over before its progress bar had filled them)
     err: list[str] = []
-    reader = threading.Thread(target=lambda: err.extend(iter(lambda: proc.stderr.read(64), "")), daemon=True)
+    reader = threading.Thread(target=lambda: err.extend(b.decode(errors="replace") for b in iter(lambda: os.read(proc.stderr.fileno(), 4096), b"")),
+                              daemon=True)
     reader.start()
     deadline = time.time() + 120
     while "drive" not in "".join(err) and time.time() < deadline and proc.poll() is None:

@@ -347,12 +347,14 @@ def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
     its prediction is on an edge with a 0.1 m spread; the rays on the flat faces have
     none. Its reading off the other box passes the gate (3.5 sigma is 17 cm there); as
     plain noise (5 cm there) it drags a 5 cm-uncertain estimate by centimetres; with
-    the 10 cm spread counted (a variance five times larger) by a quarter of that."""
+    the 10 cm spread counted (a variance five times larger) by a quarter of that. The
+    heading is known to 4 mrad: a doubt that spans the step makes the reading ambiguous
+    instead (the next test)."""
     step = np.array([[3.0, -2.0, 3.2, 0.0], [3.1, 0.0, 3.3, 2.0]])
     mounts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -0.3], [0.0, 0.0, 0.3]])
     turned = []
     for spread in (True, False):
-        ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.05))
+        ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.004))
         r, _, _, inc = ekf.expected()
         assert r[0] in (3.0, 3.1)  # grazing both boxes: either, by a rounding
         assert r[1:].tolist() == pytest.approx([3.0 / math.cos(0.3), 3.1 / math.cos(0.3)])
@@ -363,6 +365,30 @@ def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
         assert used == 3
         turned.append(math.hypot(ekf.pose[0], ekf.pose[1]))
     assert turned[1] > 0.01 and turned[0] < 0.3 * turned[1], turned
+
+
+def test_a_reading_another_face_within_the_heading_doubt_explains_is_not_used():
+    """A wall with a 10 cm step at y = 0.1, 3 m ahead. The estimate's ray (heading 0)
+    meets the near face at 3.0 m; a robot turned 0.05 rad, as its heading's doubt
+    allows, meets the far one at 3.1 / cos(0.05) and reads 3.104. With that doubt
+    (sigma 0.05 rad, the side rays at 2 sigma meet the far face and read 3.116) the
+    reading is ambiguous: not used, the pose kept. Known to 3 mrad, the same reading is
+    used (it passes the gate: 10 cm against 3.5 sigma of 17 cm). Without the check, the
+    doubtful filter uses it too and moves 5 cm."""
+    step = np.array([[3.0, -2.0, 3.2, 0.1], [3.1, 0.1, 3.3, 2.0]])
+    mounts = np.array([[0.0, 0.0, 0.0]])
+    z = np.array([3.1 / math.cos(0.05)])
+    for sigma_th, used_want in ((0.05, 0), (0.003, 1)):
+        ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, sigma_th))
+        assert ekf.expected()[0][0] == pytest.approx(3.0)
+        assert ekf.update(z) == used_want
+        if used_want == 0:
+            assert ekf.pose == (0.0, 0.0, 0.0)
+        else:
+            assert ekf.pose[0] < -0.03
+    ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.05))
+    ekf._ambiguous = lambda z, r, face, idx: np.zeros(len(idx), bool)
+    assert ekf.update(z) == 1 and ekf.pose[0] < -0.03
 
 
 def test_an_update_that_turns_the_ray_off_its_wall_is_not_made(monkeypatch):

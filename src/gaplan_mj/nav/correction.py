@@ -1,7 +1,8 @@
 """The sonar EKF's correction step: the readings that passed their own gates are
 checked together (a joint gate), the update is made, and the readings are cast again
 at the pose it gives — an iterated EKF's test — so that an update linearised on one
-face of the walls cannot turn the pose onto another. A mixin of
+face of the walls cannot turn the pose onto another; and before any of it, readings
+that another face within the heading's doubt explains are left out. A mixin of
 `gaplan_mj.nav.localisation.SonarEKF`, which holds the state it reads and sets."""
 
 from __future__ import annotations
@@ -18,16 +19,54 @@ JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
 #: After an update, a reading must be explained at the new pose to this many of its
 #: own sigmas (noise and edge spread, not the pose's uncertainty).
 RECHECK_SIGMAS = 3.0
+#: The heading's doubt, in its sigmas, within which another face of the walls that
+#: explains a reading better makes it ambiguous (`Correction._ambiguous`) ...
+AMBIGUOUS_SIGMAS = 2.0
+#: ... looked for only once that doubt is wider than this [rad] (the edge spread's
+#: hundredth of a radian covers less).
+AMBIGUOUS_MIN_RAD = 0.01
+#: A side ray reading its main ray's face to within this [m] meets no other face.
+FACE_TOL_M = 0.005
 
 
 class Correction:
-    """Needs of its host: ``mu``, ``P``, ``m`` (mounts), ``used``, ``rejected`` and ``_cast``."""
+    """Needs of its host: ``mu``, ``P``, ``m`` (mounts), ``sonar_sigma_m``, ``used``,
+    ``rejected`` and ``_cast``."""
 
     def _ranges_at(self, mu: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Ranges ``(k,)`` [m] the sonars ``idx`` would read were the robot at ``mu``
         (inf: no wall within range); the same values `_expected` gives them."""
         origins, phi = sonar_rays(mu[:3], self.m[idx])
         return self._cast(origins, phi, mu[0], mu[1])[0]
+
+    def _ambiguous(self, z: np.ndarray, r: np.ndarray, face: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """``(k,) bool``: which readings ``idx`` of ``z (8,)`` another face of the walls,
+        met by a ray turned within `AMBIGUOUS_SIGMAS` of the heading's sigma, explains
+        better than the face ``face`` predicted at ``r (8,)``, and to within 3 of the
+        sonar's sigmas. The face's Jacobian then points at one explanation of the
+        reading while the heading's doubt holds another: one reading at a time in the depot's open hall, the heading's sigma at
+        0.05 rad, three readings of a jagged SLAM wall 3 m off, each matching the truth
+        to 3 cm, turned the estimate 0.1 rad the wrong way, and the robot drove off its
+        path. The edge spread (a hundredth of a radian) cannot see an edge that far."""
+        wide = AMBIGUOUS_SIGMAS * math.sqrt(max(float(self.P[2, 2]), 0.0))
+        if wide <= AMBIGUOUS_MIN_RAD or len(idx) == 0:
+            return np.zeros(len(idx), bool)
+        origins, phi = sonar_rays(self.mu[:3], self.m[idx])
+        k = len(idx)
+        rs, _ = self._cast(np.vstack([origins, origins]), np.concatenate([phi - wide, phi + wide]), self.mu[0], self.mu[1])
+        rs = rs.reshape(2, k)
+        # the main face's plane, met by the turned rays: r cos(a) / cos(a -+ wide) on an
+        # x-face, sines on a y-face; a turned ray parallel to it or past it meets none
+        fx = face[idx] == 0
+        across = np.where(fx, np.cos(phi), np.sin(phi))
+        turned = np.where(fx, np.cos(np.stack([phi - wide, phi + wide])), np.sin(np.stack([phi - wide, phi + wide])))
+        plane = np.where(turned * across > 1e-12, r[idx] * across / np.where(turned * across > 1e-12, turned, 1.0), np.inf)
+        other = ~(np.abs(rs - plane) <= FACE_TOL_M)  # inf against a plane, or another face
+        # better, and by itself a fit (within 3 of the sonar's sigmas): an echo of
+        # something unmapped, nearer than every face, is no face's
+        miss = np.abs(z[idx] - np.where(np.isfinite(rs), rs, np.inf))
+        better = (miss < np.abs(z[idx] - r[idx])) & (miss <= 3.0 * (self.sonar_sigma_m + 0.01 * rs))
+        return (other & better).any(axis=0)
 
     def _correct(self, z: np.ndarray, idx: np.ndarray, nu: np.ndarray, Sd: np.ndarray, Hp: np.ndarray,
                  R: np.ndarray) -> int:

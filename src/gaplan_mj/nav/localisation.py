@@ -16,7 +16,8 @@ geometry the scene is compiled from), with an analytic Jacobian from the face it
 Readings are gated one by one on their Mahalanobis distance, then jointly, and
 checked again at the pose their update gives (`gaplan_mj.nav.correction`); rays that
 meet a wall at a grazing angle are not used (a hundredth of a radian moves their hit
-by centimetres, so the linearisation is wrong). If the filter rejects most of what it
+by centimetres, so the linearisation is wrong), nor those another face of the walls
+within the heading's doubt explains (the same reason, further out). If the filter rejects most of what it
 should be seeing for a while, it has lost track (a shove); it then widens its pose
 covariance so the next readings pull it back, rather than trusting dead reckoning forever.
 """
@@ -280,6 +281,9 @@ class SonarEKF(Relocalisation, Correction):
         r, face, Hp, inc, side = self._expected(None, sides=True)
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
+        if ok.any():  # what another face within the heading's doubt explains says nothing
+            cand_idx = np.flatnonzero(ok)
+            ok[cand_idx[self._ambiguous(z, r, face, cand_idx)]] = False
         spread = self.edge_spread(r, inc, side) if ok.any() else np.zeros(len(r))
         n_expect = int(ok.sum())
         self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
