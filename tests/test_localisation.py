@@ -387,7 +387,7 @@ def test_a_reading_another_face_within_the_heading_doubt_explains_is_not_used():
         else:
             assert ekf.pose[0] < -0.03
     ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.05))
-    ekf._ambiguous = lambda z, r, face, idx: np.zeros(len(idx), bool)
+    ekf._ambiguous = lambda z, r, face, idx, *rest: np.zeros(len(idx), bool)
     assert ekf.update(z) == 1 and ekf.pose[0] < -0.03
 
 

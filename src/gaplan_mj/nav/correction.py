@@ -39,22 +39,25 @@ class Correction:
         origins, phi = sonar_rays(mu[:3], self.m[idx])
         return self._cast(origins, phi, mu[0], mu[1])[0]
 
-    def _ambiguous(self, z: np.ndarray, r: np.ndarray, face: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    def ambiguity_rad(self) -> float:
+        """How far [rad] `_ambiguous` turns a ray: `AMBIGUOUS_SIGMAS` of the heading's
+        sigma, or 0 while that is within `AMBIGUOUS_MIN_RAD` (no check)."""
+        wide = AMBIGUOUS_SIGMAS * math.sqrt(max(float(self.P[2, 2]), 0.0))
+        return wide if wide > AMBIGUOUS_MIN_RAD else 0.0
+
+    def _ambiguous(self, z: np.ndarray, r: np.ndarray, face: np.ndarray, idx: np.ndarray, wide: float,
+                   turned_m: np.ndarray) -> np.ndarray:
         """``(k,) bool``: which readings ``idx`` of ``z (8,)`` another face of the walls,
-        met by a ray turned within `AMBIGUOUS_SIGMAS` of the heading's sigma, explains
-        better than the face ``face`` predicted at ``r (8,)``, and to within 3 of the
-        sonar's sigmas. The face's Jacobian then points at one explanation of the
-        reading while the heading's doubt holds another: one reading at a time in the depot's open hall, the heading's sigma at
+        met by a ray turned by -+ ``wide`` (`ambiguity_rad`; ``turned_m (2, k)`` [m],
+        what those rays read), explains better than the face ``face`` predicted at
+        ``r (8,)``, and to within 3 of the sonar's sigmas. The face's Jacobian then
+        points at one explanation of the reading while the heading's doubt holds
+        another: one reading at a time in the depot's open hall, the heading's sigma at
         0.05 rad, three readings of a jagged SLAM wall 3 m off, each matching the truth
         to 3 cm, turned the estimate 0.1 rad the wrong way, and the robot drove off its
         path. The edge spread (a hundredth of a radian) cannot see an edge that far."""
-        wide = AMBIGUOUS_SIGMAS * math.sqrt(max(float(self.P[2, 2]), 0.0))
-        if wide <= AMBIGUOUS_MIN_RAD or len(idx) == 0:
-            return np.zeros(len(idx), bool)
-        origins, phi = sonar_rays(self.mu[:3], self.m[idx])
-        k = len(idx)
-        rs, _ = self._cast(np.vstack([origins, origins]), np.concatenate([phi - wide, phi + wide]), self.mu[0], self.mu[1])
-        rs = rs.reshape(2, k)
+        rs = turned_m
+        phi = self.mu[2] + self.m[idx, 2]
         # the main face's plane, met by the turned rays: r cos(a) / cos(a -+ wide) on an
         # x-face, sines on a y-face; a turned ray parallel to it or past it meets none
         fx = face[idx] == 0

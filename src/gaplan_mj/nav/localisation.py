@@ -189,20 +189,28 @@ class SonarEKF(Relocalisation, Correction):
         """Predicted ranges ``(8,)``, faces, and the ``(8, 3)`` Jacobian on the pose."""
         return self._expected(mu, sides=False)[:4]
 
-    def _expected(self, mu: np.ndarray | None, sides: bool):
+    def _expected(self, mu: np.ndarray | None, sides: bool, turned=None):
         """`expected`, and with ``sides`` the ``(2, 8)`` ranges of rays `EDGE_RAD` to
-        either side (for `edge_spread`), cast in the same call."""
+        either side (for `edge_spread`), cast in the same call; with ``turned`` ``(idx,
+        wide_rad)`` also the ``(2, k)`` ranges of the sonars ``idx`` turned by -+ wide
+        (for `_ambiguous`), else None."""
         x, y, th = (self.mu if mu is None else mu)[:3]
         c, s = math.cos(th), math.sin(th)
         mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
         px, py = x + c * mx - s * my, y + s * mx + c * my
         phi = th + ma
         origins = np.column_stack([px, py])
-        side = None
+        side = turned_r = None
         if sides:
             n = len(phi)
-            r3, f3 = self._cast(np.vstack([origins, origins, origins]), np.concatenate([phi, phi - EDGE_RAD, phi + EDGE_RAD]), x, y)
-            r, face, side = r3[:n], f3[:n], r3[n:].reshape(2, n)
+            rays_o, rays_a = [origins, origins, origins], [phi, phi - EDGE_RAD, phi + EDGE_RAD]
+            if turned is not None and len(turned[0]):
+                ti, wide = turned
+                rays_o += [origins[ti], origins[ti]]
+                rays_a += [phi[ti] - wide, phi[ti] + wide]
+            r3, f3 = self._cast(np.vstack(rays_o), np.concatenate(rays_a), x, y)
+            r, face, side = r3[:n], f3[:n], r3[n : 3 * n].reshape(2, n)
+            turned_r = r3[3 * n :].reshape(2, -1)
         else:
             r, face = self._cast(origins, phi, x, y)
         cphi, sphi = np.cos(phi), np.sin(phi)
@@ -226,7 +234,7 @@ class SonarEKF(Relocalisation, Correction):
             a_side[1] = np.where(fx, cphi * COS_EDGE - sphi * SIN_EDGE, sphi * COS_EDGE + cphi * SIN_EDGE)
             # a side ray parallel to the face, or turned past it, meets no point of it
             side = (side, (rf * across) / np.where(a_side * across > 1e-12, a_side, np.nan))
-        return r, face, H, incidence, side
+        return r, face, H, incidence, side, turned_r
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
         if self._index is not None:
@@ -278,12 +286,14 @@ class SonarEKF(Relocalisation, Correction):
             self.unmapped = np.zeros(0, int)
             self.lost_for += bool(self.lost_for)  # lost time runs on between readings
             return 0
-        r, face, Hp, inc, side = self._expected(None, sides=True)
+        wide = self.ambiguity_rad()
+        echo_idx = np.flatnonzero(z > 0.0) if wide > 0.0 else np.zeros(0, int)
+        r, face, Hp, inc, side, turned = self._expected(None, sides=True, turned=(echo_idx, wide))
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
-        if ok.any():  # what another face within the heading's doubt explains says nothing
+        if wide > 0.0 and ok.any():  # what another face within the heading's doubt explains says nothing
             cand_idx = np.flatnonzero(ok)
-            ok[cand_idx[self._ambiguous(z, r, face, cand_idx)]] = False
+            ok[cand_idx[self._ambiguous(z, r, face, cand_idx, wide, turned[:, np.searchsorted(echo_idx, cand_idx)])]] = False
         spread = self.edge_spread(r, inc, side) if ok.any() else np.zeros(len(r))
         n_expect = int(ok.sum())
         self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
