@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .raycast import sonar_rays
+from .raycast import FACE_TOL_M, face_plane_ranges, sonar_rays
 
 #: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
 #: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
@@ -25,8 +25,6 @@ AMBIGUOUS_SIGMAS = 2.0
 #: ... looked for only once that doubt is wider than this [rad] (the edge spread's
 #: hundredth of a radian covers less).
 AMBIGUOUS_MIN_RAD = 0.01
-#: A side ray reading its main ray's face to within this [m] meets no other face.
-FACE_TOL_M = 0.005
 
 
 class Correction:
@@ -56,19 +54,14 @@ class Correction:
         0.05 rad, three readings of a jagged SLAM wall 3 m off, each matching the truth
         to 3 cm, turned the estimate 0.1 rad the wrong way, and the robot drove off its
         path. The edge spread (a hundredth of a radian) cannot see an edge that far."""
-        rs = turned_m
         phi = self.mu[2] + self.m[idx, 2]
-        # the main face's plane, met by the turned rays: r cos(a) / cos(a -+ wide) on an
-        # x-face, sines on a y-face; a turned ray parallel to it or past it meets none
-        fx = face[idx] == 0
-        across = np.where(fx, np.cos(phi), np.sin(phi))
-        turned = np.where(fx, np.cos(np.stack([phi - wide, phi + wide])), np.sin(np.stack([phi - wide, phi + wide])))
-        plane = np.where(turned * across > 1e-12, r[idx] * across / np.where(turned * across > 1e-12, turned, 1.0), np.inf)
-        other = ~(np.abs(rs - plane) <= FACE_TOL_M)  # inf against a plane, or another face
+        cphi, sphi, fx = np.cos(phi), np.sin(phi), face[idx] == 0
+        plane = face_plane_ranges(r[idx], np.where(fx, cphi, sphi), cphi, sphi, fx, wide)
+        other = ~(np.abs(turned_m - plane) <= FACE_TOL_M)  # nothing (inf) or no plane (nan), or another face
         # better, and by itself a fit (within 3 of the sonar's sigmas): an echo of
         # something unmapped, nearer than every face, is no face's
-        miss = np.abs(z[idx] - np.where(np.isfinite(rs), rs, np.inf))
-        better = (miss < np.abs(z[idx] - r[idx])) & (miss <= 3.0 * (self.sonar_sigma_m + 0.01 * rs))
+        miss = np.abs(z[idx] - turned_m)
+        better = (miss < np.abs(z[idx] - r[idx])) & (miss <= 3.0 * (self.sonar_sigma_m + 0.01 * turned_m))
         return (other & better).any(axis=0)
 
     def _correct(self, z: np.ndarray, idx: np.ndarray, nu: np.ndarray, Sd: np.ndarray, Hp: np.ndarray,

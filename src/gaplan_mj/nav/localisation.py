@@ -17,9 +17,10 @@ Readings are gated one by one on their Mahalanobis distance, then jointly, and
 checked again at the pose their update gives (`gaplan_mj.nav.correction`); rays that
 meet a wall at a grazing angle are not used (a hundredth of a radian moves their hit
 by centimetres, so the linearisation is wrong), nor those another face of the walls
-within the heading's doubt explains (the same reason, further out). If the filter rejects most of what it
-should be seeing for a while, it has lost track (a shove); it then widens its pose
-covariance so the next readings pull it back, rather than trusting dead reckoning forever.
+within the heading's doubt explains (the same reason, further out). If the filter
+rejects most of what it should be seeing for a while, it has lost track (a shove); it
+then widens its pose covariance so the next readings pull it back, rather than
+trusting dead reckoning forever.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .raycast import WallIndex, boxes_within, cast_rays
+from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, face_plane_ranges
 from .correction import Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
@@ -55,9 +56,6 @@ SCALE_RANGE = (0.75, 1.25)
 #: Half the angle [rad] between the rays cast either side of a prediction to tell an
 #: edge of the walls (`SonarEKF.edge_spread`).
 EDGE_RAD = 0.01
-#: A side ray reading its main ray's face to within this [m] sees no edge.
-EDGE_TOL_M = 0.005
-COS_EDGE, SIN_EDGE = math.cos(EDGE_RAD), math.sin(EDGE_RAD)
 #: Maps with more wall boxes than this cast a sweep through a `WallIndex` (a lab's
 #: dozen is faster cast all at once).
 INDEX_MIN_BOXES = 48
@@ -227,13 +225,8 @@ class SonarEKF(Relocalisation, Correction):
         H[:, 2] = np.where(fx, (rf * sphi - dpx) * inv, np.where(fy, -(rf * cphi + dpy) * inv, 0.0))
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         if sides:
-            # what the side rays (phi -+ EDGE_RAD) would read off the main ray's face, were
-            # it the whole wall: cos and sin of the side angles by the addition formulas
-            a_side = np.empty((2, len(r)))
-            a_side[0] = np.where(fx, cphi * COS_EDGE + sphi * SIN_EDGE, sphi * COS_EDGE - cphi * SIN_EDGE)
-            a_side[1] = np.where(fx, cphi * COS_EDGE - sphi * SIN_EDGE, sphi * COS_EDGE + cphi * SIN_EDGE)
-            # a side ray parallel to the face, or turned past it, meets no point of it
-            side = (side, (rf * across) / np.where(a_side * across > 1e-12, a_side, np.nan))
+            # what the side rays (phi -+ EDGE_RAD) would read off the main ray's face
+            side = (side, face_plane_ranges(rf, across, cphi, sphi, fx, EDGE_RAD))
         return r, face, H, incidence, side, turned_r
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
@@ -257,7 +250,7 @@ class SonarEKF(Relocalisation, Correction):
         want = np.where(np.isfinite(plane), plane, self.rmax)
         jump = np.abs(got - want).max(axis=0)
         # a hit on the same plane reads it to rounding; anything over 5 mm is another face
-        return np.where(jump > EDGE_TOL_M, jump, 0.0)
+        return np.where(jump > FACE_TOL_M, jump, 0.0)
 
     def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
         """First hits ``(range, face)`` of many rays from near the estimate: through the

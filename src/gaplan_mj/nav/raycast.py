@@ -34,6 +34,26 @@ def sonar_rays(pose, mounts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return to_world(pose, m[:, :2]), pose[2] + m[:, 2]
 
 
+#: A ray turned off its main ray reading the main ray's face to within this [m] meets
+#: no other face (a hit on the same plane reads it to rounding).
+FACE_TOL_M = 0.005
+
+
+def face_plane_ranges(r_m: np.ndarray, across: np.ndarray, cos_phi: np.ndarray, sin_phi: np.ndarray,
+                      x_face: np.ndarray, turn_rad: float) -> np.ndarray:
+    """``(2, k)`` [m]: what rays turned by ``-turn_rad`` and ``+turn_rad`` off each main
+    ray (heading ``phi``, ``cos_phi`` and ``sin_phi`` ``(k,)``) would read off the face
+    that ray meets at ``r_m (k,)``, were it the whole wall; ``across (k,)`` is the main
+    ray's component across that face (cos on an x-face, ``x_face``; sin on a y-face).
+    nan where a turned ray is parallel to the face or turned past it. The turned
+    angles' cos and sin come by the addition formulas."""
+    ct, st = math.cos(turn_rad), math.sin(turn_rad)
+    a = np.empty((2, len(r_m)))
+    a[0] = np.where(x_face, cos_phi * ct + sin_phi * st, sin_phi * ct - cos_phi * st)
+    a[1] = np.where(x_face, cos_phi * ct - sin_phi * st, sin_phi * ct + cos_phi * st)
+    return (r_m * across) / np.where(a * across > 1e-12, a, np.nan)
+
+
 def boxes_within(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach_m: float) -> np.ndarray:
     """Indices of the rectangles ``(B, 4)`` within ``reach_m`` [m] of ``(x, y)``, in order."""
     b = boxes_xyxy_m
