@@ -208,6 +208,34 @@ def test_same_seed_same_run_different_seed_different_plan(tmp_path):
     assert res.returncode == 0, res.stdout[-500:] + res.stderr[-500:]
 
 
+def test_a_run_plans_and_drives_with_blas_on_one_thread(monkeypatch, tmp_path):
+    """The CLI's run and the benches' `plan_and_drive` pin BLAS to one thread whatever
+    the caller gave it, as a sweep's workers have it: the same seed is then the same run
+    every way it is started (on two threads the depot with map error drove into a wall
+    where a worker's run reached the goal). The planner, called inside, sees one."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from gaplan_mj import run as run_mod
+    from gaplan_mj.config import load_scenario
+
+    seen = []
+    real_plan = run_mod.plan
+
+    def plan_probe(*args, **kwargs):
+        seen.append([i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"])
+        return real_plan(*args, **kwargs)
+
+    monkeypatch.setattr(run_mod, "plan", plan_probe)
+    scn = load_scenario(SCENARIOS / "s1.yaml", ["planner.max_generations=10", "planner.min_generations=2", "planner.population=8"])
+    with threadpool_limits(limits=2, user_api="blas"):
+        outside = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+        run_mod.run(scn, "", run_mod.RunOptions(rrd=None, summary=tmp_path / "s.json", no_sim=True, quiet=True, pictures=False))
+        run_mod.plan_and_drive(load_scenario(SCENARIOS / "s1.yaml", ["planner.max_generations=10", "planner.min_generations=2", "planner.population=8",
+                                                                      "sim.max_time=0.2"]))
+        after = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    assert seen == [[1] * len(outside)] * 2 and after == outside
+
+
 def test_ctrl_c_while_planning_keeps_the_generations_so_far(tmp_path):
     import signal
     import time

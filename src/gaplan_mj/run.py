@@ -7,6 +7,7 @@ writes a summary with status ``interrupted``.
 
 from __future__ import annotations
 
+import functools
 import math
 import platform
 import time
@@ -15,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from threadpoolctl import threadpool_limits
 
 from .planner import bspline
 from .config import Scenario
@@ -95,6 +97,21 @@ def _population_sorted(problem: PlanningProblem, pr: PlanResult, cfg):
     return pr
 
 
+def one_blas_thread(fn):
+    """``fn`` run with BLAS on one thread. A run's every float must not depend on how
+    many threads BLAS was given: the same seed driven by the CLI (BLAS on every core)
+    and by a sweep's worker (one thread each) planned the same path to the printed
+    digit, yet drove the depot with map error into a wall in the one and to the goal in
+    the other. One thread is not slower here: the matrices are small, and the depot's
+    plan took 3.5 s on one against 4.6 s on two."""
+    @functools.wraps(fn)
+    def pinned(*args, **kwargs):
+        with threadpool_limits(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+    return pinned
+
+
+@one_blas_thread
 def run(scn: Scenario, scenario_text: str, opts: RunOptions, problem: PlanningProblem | None = None) -> RunOutcome:
     t_start = time.perf_counter()
     problem = problem or build_problem(scn)
@@ -312,6 +329,7 @@ def _interrupted_plan(summary: dict, rec, problem: PlanningProblem, scn: Scenari
         rec.log_partial_plan(np.asarray(gens), np.asarray(best), np.asarray(mean), best_xy)
 
 
+@one_blas_thread
 def plan_and_drive(scn: Scenario, problem: PlanningProblem | None = None):
     """Plan and drive without recording or pictures, as the CLI does (same generator,
     same replanning): ``(problem, plan, sim result or None)``. For tests and benchmarks."""
