@@ -251,6 +251,30 @@ def test_at_rest_a_lost_filter_forgives_a_box_but_not_walls_a_dm_nearer():
         assert made == [tracking_ok, lost_ok]
 
 
+def test_at_rest_a_lost_filter_is_let_off_a_step_of_the_fine_grid():
+    """A filter lost by (2.5 cm, -2.5 cm, 0.05 rad), at rest, with a box the map does
+    not hold 0.3 m before its front sonars (where the walls are metres off): where it
+    believes it is explains nothing, and the search, charging the box's ten echoes in
+    full, finds no pose that explains the sweeps. A step of the fine grid away, the
+    box forgiven, the truth does: the filter moves there and is no longer lost."""
+    truth = (1.2, 0.9, 0.3)
+    est = (truth[0] + 0.025, truth[1] - 0.025, truth[2] + 0.05)
+    z = sweep(truth)
+    z[2:4] = 0.3
+    ekf = SonarEKF(est, MOUNTS, ROOM, TRACK_M)
+    for _ in range(5):
+        ekf._sweeps.append((ekf.pose, z.copy()))
+    ekf.lost_for = 50
+    assert ekf.relocalise(1.0, math.pi, short_weight=0.1, well_short=True) is True
+    assert ekf.pose == pytest.approx(truth, abs=1e-9) and ekf.lost_for == 0
+    # the same sweeps, the box charged in full everywhere: no pose explains them
+    ekf = SonarEKF(est, MOUNTS, ROOM, TRACK_M)
+    for _ in range(5):
+        ekf._sweeps.append((ekf.pose, z.copy()))
+    ekf.lost_for = 50
+    assert ekf.relocalise(1.0, math.pi) is False and ekf.pose == pytest.approx(est)
+
+
 def test_at_rest_the_allowance_grows_with_the_noise_the_sonars_show():
     """Five sweeps at the true pose with 6 cm of range noise (noisy sonars on walls a
     few cm off their map): their residuals average more than 3 cm a ray, so a filter
@@ -389,6 +413,27 @@ def test_a_reading_another_face_within_the_heading_doubt_explains_is_not_used():
     ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.05))
     ekf._ambiguous = lambda z, r, face, idx, *rest: np.zeros(len(idx), bool)
     assert ekf.update(z) == 1 and ekf.pose[0] < -0.03
+
+
+def test_a_face_met_inside_the_heading_doubt_but_not_at_its_ends_makes_a_reading_ambiguous(monkeypatch):
+    """A wall 3 m ahead (the plane x = 3) and, 10 cm before it, a post at y 0.12-0.17:
+    the estimate's ray (heading 0) meets the wall at 3.0 m, rays turned the doubt's
+    full 0.1 rad (sigma 0.05) meet the wall's plane again on either side, and only the
+    ray turned 0.05 meets the post, at 2.9 / cos(0.05). A robot turned so reads 2.904:
+    ambiguous with the rays across the doubt (`AMBIGUOUS_STEPS`), used (and the pose
+    moved) were only the doubt's ends looked at."""
+    from gaplan_mj.nav import correction, localisation
+
+    walls = np.array([[3.0, -2.0, 3.2, 2.0], [2.9, 0.12, 2.95, 0.17]])
+    mounts = np.array([[0.0, 0.0, 0.0]])
+    z = np.array([2.9 / math.cos(0.05)])
+    for steps, used_want in ((correction.AMBIGUOUS_STEPS, 0), ((1.0,), 1)):
+        monkeypatch.setattr(correction, "AMBIGUOUS_STEPS", steps)
+        monkeypatch.setattr(localisation, "AMBIGUOUS_STEPS", steps)
+        ekf = SonarEKF((0.0, 0.0, 0.0), mounts, walls, TRACK_M, pose_sigma0=(0.05, 0.05, 0.05))
+        assert ekf.expected()[0][0] == pytest.approx(3.0)
+        assert ekf.update(z) == used_want
+        assert (ekf.pose == (0.0, 0.0, 0.0)) == (used_want == 0)
 
 
 def test_an_update_that_turns_the_ray_off_its_wall_is_not_made(monkeypatch):

@@ -25,6 +25,10 @@ AMBIGUOUS_SIGMAS = 2.0
 #: ... looked for only once that doubt is wider than this [rad] (the edge spread's
 #: hundredth of a radian covers less).
 AMBIGUOUS_MIN_RAD = 0.01
+#: The rays turned across that doubt, as shares of it, each to either side: the range
+#: off a cluttered hall swings from face to face within a tenth of a radian, so the
+#: doubt's ends alone miss the face met in between.
+AMBIGUOUS_STEPS = (0.5, 1.0)
 
 
 class Correction:
@@ -46,8 +50,8 @@ class Correction:
     def _ambiguous(self, z: np.ndarray, r: np.ndarray, face: np.ndarray, idx: np.ndarray, wide: float,
                    turned_m: np.ndarray) -> np.ndarray:
         """``(k,) bool``: which readings ``idx`` of ``z (8,)`` another face of the walls,
-        met by a ray turned by -+ ``wide`` (`ambiguity_rad`; ``turned_m (2, k)`` [m],
-        what those rays read), explains better than the face ``face`` predicted at
+        met by a ray turned by -+ each of `AMBIGUOUS_STEPS` of ``wide`` (`ambiguity_rad`;
+        ``turned_m (2 * len(AMBIGUOUS_STEPS), k)`` [m], what those rays read), explains better than the face ``face`` predicted at
         ``r (8,)``, and to within 3 of the sonar's sigmas. The face's Jacobian then
         points at one explanation of the reading while the heading's doubt holds
         another: one reading at a time in the depot's open hall, the heading's sigma at
@@ -56,7 +60,8 @@ class Correction:
         path. The edge spread (a hundredth of a radian) cannot see an edge that far."""
         phi = self.mu[2] + self.m[idx, 2]
         cphi, sphi, fx = np.cos(phi), np.sin(phi), face[idx] == 0
-        plane = face_plane_ranges(r[idx], np.where(fx, cphi, sphi), cphi, sphi, fx, wide)
+        across = np.where(fx, cphi, sphi)
+        plane = np.vstack([face_plane_ranges(r[idx], across, cphi, sphi, fx, f * wide) for f in AMBIGUOUS_STEPS])
         other = ~(np.abs(turned_m - plane) <= FACE_TOL_M)  # nothing (inf) or no plane (nan), or another face
         # better, and by itself a fit (within 3 of the sonar's sigmas): an echo of
         # something unmapped, nearer than every face, is no face's

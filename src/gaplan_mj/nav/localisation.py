@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, face_plane_ranges
-from .correction import Correction
+from .correction import AMBIGUOUS_STEPS, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
@@ -190,8 +190,8 @@ class SonarEKF(Relocalisation, Correction):
     def _expected(self, mu: np.ndarray | None, sides: bool, turned=None):
         """`expected`, and with ``sides`` the ``(2, 8)`` ranges of rays `EDGE_RAD` to
         either side (for `edge_spread`), cast in the same call; with ``turned`` ``(idx,
-        wide_rad)`` also the ``(2, k)`` ranges of the sonars ``idx`` turned by -+ wide
-        (for `_ambiguous`), else None."""
+        wide_rad)`` also the ``(2 * len(AMBIGUOUS_STEPS), k)`` ranges of the sonars
+        ``idx`` turned by -+ each step of wide (for `_ambiguous`), else None."""
         x, y, th = (self.mu if mu is None else mu)[:3]
         c, s = math.cos(th), math.sin(th)
         mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
@@ -204,11 +204,12 @@ class SonarEKF(Relocalisation, Correction):
             rays_o, rays_a = [origins, origins, origins], [phi, phi - EDGE_RAD, phi + EDGE_RAD]
             if turned is not None and len(turned[0]):
                 ti, wide = turned
-                rays_o += [origins[ti], origins[ti]]
-                rays_a += [phi[ti] - wide, phi[ti] + wide]
+                for f in AMBIGUOUS_STEPS:
+                    rays_o += [origins[ti], origins[ti]]
+                    rays_a += [phi[ti] - f * wide, phi[ti] + f * wide]
             r3, f3 = self._cast(np.vstack(rays_o), np.concatenate(rays_a), x, y)
             r, face, side = r3[:n], f3[:n], r3[n : 3 * n].reshape(2, n)
-            turned_r = r3[3 * n :].reshape(2, -1)
+            turned_r = r3[3 * n :].reshape(2 * len(AMBIGUOUS_STEPS), -1)
         else:
             r, face = self._cast(origins, phi, x, y)
         cphi, sphi = np.cos(phi), np.sin(phi)

@@ -145,13 +145,22 @@ class Relocalisation:
         n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)  # nan > 0 is False
         per_ray = max(RELOC_GOOD_M, RELOC_GOOD_SIGMAS * self.sonar_sigma_m)
         good = n_rays * per_ray**2 + 4 * RELOC_TRUNCATE_M**2  # four outliers
-        if short_weight != 1.0 and self.sweep_cost(here[None], short_weight, well_short)[0] <= good:
-            # a filter that was tracking, stopped by something the map does not hold:
-            # where it is explains every echo but the nearer ones. The search is not
-            # asked, as it would "explain" the obstacle by a wall somewhere else
-            self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
-            self.lost_for = 0
-            return True
+        if short_weight != 1.0:
+            # a filter stopped by something the map does not hold: where it is explains
+            # every echo but the nearer ones. The search is not asked, as it would
+            # "explain" the obstacle by a wall somewhere else. A filter that was lost is
+            # let off a step of the fine grid (7.5 cm, 0.075 rad): it lost itself by
+            # as much (one short echo off an unmapped box, taken at 2 sigma, turned the
+            # depot's estimate 0.09 rad), and only well-short echoes being forgiven, so
+            # short a step cannot make an echo forgiven
+            near = here[None] + (grid(0.075, 0.075, 0.025) if well_short else np.zeros((1, 3)))
+            c_near = self.sweep_cost(near, short_weight, well_short)
+            k = int(np.argmin(c_near)) if well_short else 0
+            if c_near[k] <= good:
+                self.mu[:3] = near[k]
+                self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+                self.lost_for = 0
+                return True
         if c_here <= good and c_best > 0.25 * c_here:
             # where the filter is already explains the sweeps (it was rejecting them for
             # its tight gate, e.g. pressed against a wall): it is not lost
