@@ -135,3 +135,27 @@ def test_ghost_speed_scales_time():
         half.advance(0.002, 0.0)
     assert half.s_m == pytest.approx(full.s_m, abs=1e-9)  # 2 s at half speed = 1 s planned
     assert half.v_mps == pytest.approx(0.5 * full.v_mps, abs=1e-9)
+
+
+def test_the_truths_tracker_finds_a_path_that_doubles_back():
+    """A path out 2 m along y = 0, up 1 m and back along y = 1 (a replanned path that
+    goes round a box and back past where it began). A robot first at the start, then
+    on the way back at (0.2, 1.0): the local search, from the start, stops on the way
+    out and counts it 1 m off; the truth's tracker (reacquiring beyond 0.1 m) finds the
+    way back and counts 0, as the nearest point of the path says."""
+    from gaplan_mj.nav.control import PathTracker
+    from gaplan_mj.nav.supervisor import TRUTH_REACQUIRE_M
+
+    u = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]])
+    prof = profile(u, Limits())
+    local, truth = PathTracker(prof), PathTracker(prof, reacquire_m=TRUTH_REACQUIRE_M)
+    for tr in (local, truth):
+        assert abs(tr.locate(0.0, 0.0)[1]) < 1e-6
+    s_l, ct_l, _, _ = local.locate(0.2, 1.0)
+    s_t, ct_t, _, _ = truth.locate(0.2, 1.0)
+    assert abs(ct_l) == pytest.approx(1.0, abs=0.02) and s_l < 0.5
+    assert abs(ct_t) < 0.02 and s_t == pytest.approx(prof.s_m[-1] - 0.2, abs=0.05)
+    # on the path, the two agree to the float (the reacquiring search is not asked)
+    for p in ((0.5, 0.05), (1.2, -0.03)):
+        a, b = PathTracker(prof), PathTracker(prof, reacquire_m=TRUTH_REACQUIRE_M)
+        assert a.locate(*p) == b.locate(*p)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..robot import AMIGOBOT
 from .profile import Limits, PathProfile
 
@@ -96,7 +98,7 @@ class PathTracker:
     jump between them.
     """
 
-    def __init__(self, prof: PathProfile):
+    def __init__(self, prof: PathProfile, reacquire_m: float | None = None):
         self.x = prof.xy_m[:, 0].tolist()
         self.y = prof.xy_m[:, 1].tolist()
         self.h = prof.heading_rad.tolist()
@@ -104,6 +106,13 @@ class PathTracker:
         self.ds = prof.ds_m
         self.n = len(self.x)
         self.i = 0
+        #: Found farther than this [m] from the path by the local search, look along the
+        #: whole of it (None: never). For the truth's tracker, which measures: a replanned
+        #: path can double back near itself (round a box just marked, back past where it
+        #: began), and the local search then stays at the first pass while the robot
+        #: drives the second, 1.5 m off by its count on s1 with map error.
+        self._reacquire2 = None if reacquire_m is None else reacquire_m * reacquire_m
+        self._xy = prof.xy_m if reacquire_m is not None else None
 
     def _d2(self, i: int, px: float, py: float) -> float:
         dx, dy = self.x[i] - px, self.y[i] - py
@@ -123,6 +132,10 @@ class PathTracker:
             if d1 >= d:
                 break
             i, d = i - 1, d1
+        if self._reacquire2 is not None and d > self._reacquire2:
+            j = int(np.argmin(((self._xy - (px, py)) ** 2).sum(axis=1)))
+            if self._d2(j, px, py) < d:
+                i = j
         self.i = i
         h = self.h[i]
         c, s = math.cos(h), math.sin(h)

@@ -33,6 +33,9 @@ REST_SWEEPS_WAIT_S = 2.5
 #: wheels' PI does not move the robot below a few hundredths).
 TURN_GAIN = 1.5
 TURN_MIN_RADPS = 0.12
+#: The truth's tracker (what the crosstrack figures measure) looks along the whole path
+#: when the local search finds the robot this far off it [m] (`PathTracker`).
+TRUTH_REACQUIRE_M = 0.1
 
 
 def turn_rate(err_rad: float, w_max: float) -> float:
@@ -93,7 +96,7 @@ class Supervisor:
         """Follow a new path (its profile ``prof``)."""
         self.follower = make_follower(self.ctrl, prof, self.lim, self.clearance_m, stop_within_m=self.tol)
         self.follower.time_scale = time_scale
-        self.truth = PathTracker(prof)
+        self.truth = PathTracker(prof, reacquire_m=TRUTH_REACQUIRE_M)
 
     def note(self, ev: Event | None) -> None:
         if ev is not None:
