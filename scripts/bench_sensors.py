@@ -32,7 +32,9 @@ def outcome(line: dict, overrides: list[str]) -> dict:
     return {"status": line["status"], "reach_time_s": r["reach_time_s"], "collisions": r["collisions"],
             "max_crosstrack_m": round(r["max_crosstrack_m"], 4), "rms_crosstrack_m": round(r["rms_crosstrack_m"], 4),
             "max_pose_error_m": round(r["max_pose_error_m"], 4), "final_distance_m": round(r["final_distance_m"], 4),
-            "replans": r["replans"], "waits": r["waits"], "overrides": overrides}
+            "replans": r["replans"], "waits": r["waits"], "overrides": overrides,
+            # where each touch was: a run's events name them
+            "collisions_at": [e for e in r.get("events", []) if e.startswith("collision with")]}
 
 
 def main() -> int:
