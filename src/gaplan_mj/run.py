@@ -98,12 +98,8 @@ def _population_sorted(problem: PlanningProblem, pr: PlanResult, cfg):
 
 
 def one_blas_thread(fn):
-    """``fn`` run with BLAS on one thread. A run's every float must not depend on how
-    many threads BLAS was given: the same seed driven by the CLI (BLAS on every core)
-    and by a sweep's worker (one thread each) planned the same path to the printed
-    digit, yet drove the depot with map error into a wall in the one and to the goal in
-    the other. One thread is not slower here: the matrices are small, and the depot's
-    plan took 3.5 s on one against 4.6 s on two."""
+    """``fn`` with BLAS on one thread, as a sweep's workers have it: on more, the last
+    bits differ and a long drive amplifies them (README "Reproducibility")."""
     @functools.wraps(fn)
     def pinned(*args, **kwargs):
         with threadpool_limits(limits=1, user_api="blas"):
