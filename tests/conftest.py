@@ -50,3 +50,14 @@ def _cspace_cache_in_a_temporary_folder(tmp_path_factory):
         os.environ.pop("GAPLAN_CACHE_DIR", None)
     else:
         os.environ["GAPLAN_CACHE_DIR"] = old
+
+
+def ctrl_c_reaches_child() -> None:
+    """``preexec_fn`` for a child a test interrupts: SIGINT as a terminal delivers it.
+    A harness started in the background (``nohup ... &`` with no job control) hands its
+    children SIGINT ignored, and a Python started so never raises KeyboardInterrupt:
+    the Ctrl-C tests failed in such a CI run and passed in a foreground one."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, SCENARIOS
+from conftest import ROOT, SCENARIOS, ctrl_c_reaches_child
 from gaplan_mj.cli import main
 
 REQUIRED = {
@@ -161,7 +161,7 @@ def test_exit_130_ctrl_c_leaves_a_valid_recording(tmp_path):
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_scenario.py"), str(SCENARIOS / "s2.yaml"),
                              "--set", "controller.type=p_leader", "--set", "sim.max_time=900",
                              "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=ctrl_c_reaches_child)
     # Interrupt once the drive is under way, as its progress bar on stderr shows, however
     # long planning took on a busy machine. os.read returns what has been written (a
     # buffered read(64) waits for 64 characters, and on a loaded machine the drive
@@ -245,7 +245,7 @@ def test_ctrl_c_while_planning_keeps_the_generations_so_far(tmp_path):
                              "--set", "planner.population=600", "--set", "planner.max_generations=20000",
                              "--set", "planner.min_generations=20000", "--no-pictures",
                              "--summary", str(tmp_path / "out.json"), "--out", str(tmp_path / "out.rrd")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_reaches_child)
     deadline = time.time() + 60
     while not (tmp_path / "out.rrd").exists() and time.time() < deadline:
         time.sleep(0.1)

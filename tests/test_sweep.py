@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import ctrl_c_reaches_child
+
 from gaplan_mj.exceptions import ConfigError
 from gaplan_mj.sweep.cli import main as sweep_main
 from gaplan_mj.sweep.engines import PoolEngine
@@ -130,7 +132,8 @@ def test_resume_after_ctrl_c_redoes_no_trial(tmp_path):
     f = write(tmp_path / "r.yaml", f"scenarios: [{SC / 's1.yaml'}]\nseeds: {{count: 8}}\nset: [planner.max_generations=30]\nsim: false\n")
     out = tmp_path / "out"
     lines_path = out / "trials.jsonl"
-    proc = subprocess.Popen(_sweep_cmd(str(f), "--out", str(out), "--workers", "1", "--quiet"), stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(_sweep_cmd(str(f), "--out", str(out), "--workers", "1", "--quiet"), stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ctrl_c_reaches_child)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not lines_path.exists() or lines_path.read_text().count("\n") < 2):
         time.sleep(0.05)
