@@ -60,4 +60,3 @@ def ctrl_c_reaches_child() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
-

@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 
 from conftest import ctrl_c_reaches_child
-
 from gaplan_mj.exceptions import ConfigError
 from gaplan_mj.sweep.cli import main as sweep_main
 from gaplan_mj.sweep.engines import PoolEngine

@@ -153,9 +153,9 @@ class Relocalisation:
             # as much (one short echo off an unmapped box, taken at 2 sigma, turned the
             # depot's estimate 0.09 rad), and only well-short echoes being forgiven, so
             # short a step cannot make an echo forgiven
-            near = here[None] + (grid(0.075, 0.075, 0.025) if well_short else np.zeros((1, 3)))
+            near = here[None] + grid(0.075, 0.075, 0.025) if well_short else here[None]
             c_near = self.sweep_cost(near, short_weight, well_short)
-            k = int(np.argmin(c_near)) if well_short else 0
+            k = int(np.argmin(c_near))
             if c_near[k] <= good:
                 self.mu[:3] = near[k]
                 self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
