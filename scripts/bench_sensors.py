@@ -2,6 +2,7 @@
 errand reached, collisions, tracking and pose error.
 
     python scripts/bench_sensors.py [--seeds 5] [--out docs/results/bench_sensors.json]
+    python scripts/bench_sensors.py --set robot.sensors.sonar_cone_deg=30 --out F   # the beam heard across
 
 Ideal sensors (``robot.sensors.ideal: true``) fire all eight sonars every tick, exactly,
 with the true yaw rate; the realistic defaults fire one transducer every 40 ms with
@@ -43,18 +44,23 @@ def main() -> int:
     ap.add_argument("--scenarios", default="s1,s2,s3,depot_30m")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override on every run (repeatable)")
+    ap.add_argument("--sensors", default="ideal,realistic", help="which rows: ideal, realistic or both")
     a = ap.parse_args()
+    kinds = set(a.sensors.split(","))
     cases = []
     for scen in a.scenarios.split(","):
         for err in (False, True):
-            extra = [MAP_ERROR] if err else []
-            cases.append((scen, err, "ideal", [["robot.sensors.ideal=true", *extra]]))
-            cases.append((scen, err, "realistic", [[f"robot.sensors.seed={k}", *extra] for k in range(a.seeds)]))
+            extra = ([MAP_ERROR] if err else []) + a.set
+            if "ideal" in kinds:
+                cases.append((scen, err, "ideal", [["robot.sensors.ideal=true", *extra]]))
+            if "realistic" in kinds:
+                cases.append((scen, err, "realistic", [[f"robot.sensors.seed={k}", *extra] for k in range(a.seeds)]))
     # every run is a trial of the sweep engine (the CLI's run, seeded by its scenario)
     runs = [(ROOT / "scenarios" / f"{scen}.yaml", ov) for scen, _, _, ovs in cases for ov in ovs]
     lines = iter(run_all(runs, a.workers))
     results = [[outcome(next(lines), ov) for ov in ovs] for _, _, _, ovs in cases]
-    doc: dict = {"seeds": a.seeds, "rows": []}
+    doc: dict = {"seeds": a.seeds, "overrides": a.set, "rows": []}
     print("| scenario | map error | sensors | reached | with a collision | reach time (median) | max crosstrack | rms crosstrack (median) | max pose error |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for (scen, err, sensors, _), rows in zip(cases, results):

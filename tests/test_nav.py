@@ -129,6 +129,31 @@ def test_guard_remembers_a_near_echo_that_falls_between_the_rays():
             assert g.ahead_m > 2.5
 
 
+def test_guard_places_an_echo_the_map_explains_where_the_filter_met_its_wall():
+    """Sonar 2 (15 deg front-left, at 0.144, 0.03) hears 0.5 m. Anywhere in its cone, the
+    nearest point ahead in the 0.17 m corridor is on its axis, (0.144 + 0.5 cos 15 deg,
+    0.159). Explained by a mapped wall met by the ray at +15 deg off the axis (30 deg),
+    the echo lies at (0.577, 0.28), beside the corridor: nothing ahead; met by the ray at
+    -15 deg (0 deg), at (0.644, 0.03): 0.484 m ahead of the front."""
+    from gaplan_mj.nav.guard import GUARD_FRONT_M
+
+    mounts = np.zeros((8, 3))
+    mounts[2] = (0.144, 0.03, math.radians(15.0))
+    r = np.full(8, -1.0)
+    r[2] = 0.5
+    lead = np.full(8, np.nan)
+    g = SonarGuard(mounts, decel_mps2=0.75, replan_distance_m=0.3)
+    g.cap(r, 0.3, leads_rad=lead)
+    assert 0.03 + 0.5 * math.sin(math.radians(15.0)) < 0.17 < 0.03 + 0.5 * math.sin(math.radians(20.0))
+    assert g.ahead_m == pytest.approx(0.144 + 0.5 * math.cos(math.radians(15.0)) - GUARD_FRONT_M)
+    lead[2] = math.radians(15.0)
+    assert 0.03 + 0.5 * math.sin(math.radians(30.0)) > 0.17
+    assert g.cap(r, 0.3, leads_rad=lead) == math.inf and g.ahead_m == math.inf
+    lead[2] = math.radians(-15.0)
+    g.cap(r, 0.3, leads_rad=lead)
+    assert g.ahead_m == pytest.approx(0.144 + 0.5 - GUARD_FRONT_M)
+
+
 class StubEstimator:
     """What the supervisor reads of the estimator, without a filter."""
 

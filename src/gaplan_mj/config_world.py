@@ -3,6 +3,7 @@ sensors: their sections of the scenario file."""
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field
@@ -20,6 +21,11 @@ class SensorsConfig(Strict):
     sonar_dropout: Rate = 0.01
     specular_from_deg: Annotated[float, Field(ge=0.0, le=90.0, allow_inf_nan=False)] = 50.0
     specular_full_deg: Annotated[float, Field(ge=0.0, le=90.0, allow_inf_nan=False)] = 80.0
+    #: The sonar's beam, full width [deg], heard across: the nearest echo within it
+    #: (cast as rays at most 5 deg apart; the AmigoBot's is 30). 0, the default, is one
+    #: ray on the axis, as MobileSim casts it: the robot's software does not yet read
+    #: a cone's echoes well enough for it to be the default (README "Sensors").
+    sonar_cone_deg: Annotated[float, Field(ge=0.0, le=60.0, allow_inf_nan=False)] = 0.0
     #: The transducers' firing order, one every 40 ms, repeated (ARCOS's POLLING
     #: command: up to 16 entries, repeats allowed, a transducer left out never fires);
     #: 0-based, 0 the left side, 1-4 the front, 5 the right, 6-7 the rear.
@@ -29,6 +35,11 @@ class SensorsConfig(Strict):
     gyro_bias_walk_dps: NonNeg = 0.002
     #: The sensors' own random stream; None: spawned from the run's generator.
     seed: int | None = None
+
+    @property
+    def cone_half_rad(self) -> float:
+        """Half the beam the sonars are cast with [rad]; ideal sensors cast one ray."""
+        return 0.0 if self.ideal else math.radians(self.sonar_cone_deg) / 2.0
 
 
 class WalkerConfig(Strict):

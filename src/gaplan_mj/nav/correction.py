@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .raycast import FACE_TOL_M, face_plane_ranges, sonar_rays
+from .raycast import FACE_TOL_M, cone_plane_ranges, sonar_rays
 
 #: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
 #: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
@@ -32,8 +32,8 @@ AMBIGUOUS_STEPS = (0.5, 1.0)
 
 
 class Correction:
-    """Needs of its host: ``mu``, ``P``, ``m`` (mounts), ``sonar_sigma_m``, ``used``,
-    ``rejected`` and ``_cast``."""
+    """Needs of its host: ``mu``, ``P``, ``m`` (mounts), ``cone``, ``sonar_sigma_m``,
+    ``used``, ``rejected`` and ``_cast``."""
 
     def _ranges_at(self, mu: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Ranges ``(k,)`` [m] the sonars ``idx`` would read were the robot at ``mu``
@@ -47,21 +47,22 @@ class Correction:
         wide = AMBIGUOUS_SIGMAS * math.sqrt(max(float(self.P[2, 2]), 0.0))
         return wide if wide > AMBIGUOUS_MIN_RAD else 0.0
 
-    def _ambiguous(self, z: np.ndarray, r: np.ndarray, face: np.ndarray, idx: np.ndarray, wide: float,
+    def _ambiguous(self, z: np.ndarray, r: np.ndarray, face: np.ndarray, hit: np.ndarray, idx: np.ndarray, wide: float,
                    turned_m: np.ndarray) -> np.ndarray:
         """``(k,) bool``: which readings ``idx`` of ``z (8,)`` another face of the walls,
         met by a ray turned by -+ each of `AMBIGUOUS_STEPS` of ``wide`` (`ambiguity_rad`;
         ``turned_m (2 * len(AMBIGUOUS_STEPS), k)`` [m], what those rays read), explains better than the face ``face`` predicted at
-        ``r (8,)``, and to within 3 of the sonar's sigmas. The face's Jacobian then
+        ``r (8,)`` by the ray across the cone at ``hit (8,)`` [rad], and to within 3 of the
+        sonar's sigmas. The face's Jacobian then
         points at one explanation of the reading while the heading's doubt holds
         another: one reading at a time in the depot's open hall, the heading's sigma at
         0.05 rad, three readings of a jagged SLAM wall 3 m off, each matching the truth
         to 3 cm, turned the estimate 0.1 rad the wrong way, and the robot drove off its
         path. The edge spread (a hundredth of a radian) cannot see an edge that far."""
-        phi = self.mu[2] + self.m[idx, 2]
-        cphi, sphi, fx = np.cos(phi), np.sin(phi), face[idx] == 0
-        across = np.where(fx, cphi, sphi)
-        plane = np.vstack([face_plane_ranges(r[idx], across, cphi, sphi, fx, f * wide) for f in AMBIGUOUS_STEPS])
+        lead = hit[idx] - (self.mu[2] + self.m[idx, 2])
+        fx = face[idx] == 0
+        across = np.where(fx, np.cos(hit[idx]), np.sin(hit[idx]))
+        plane = np.vstack([cone_plane_ranges(r[idx], across, fx, hit[idx], lead, self.cone, f * wide) for f in AMBIGUOUS_STEPS])
         other = ~(np.abs(turned_m - plane) <= FACE_TOL_M)  # nothing (inf) or no plane (nan), or another face
         # better, and by itself a fit (within 3 of the sonar's sigmas): an echo of
         # something unmapped, nearer than every face, is no face's

@@ -12,7 +12,7 @@ import numpy as np
 
 from .control import TICK_M, TRACK_M, WHEEL_RADIUS_M, Odometry
 from .localisation import LOST_TICKS, SCALE_RANGE, UNMAPPED_MIN_M, SonarEKF
-from .raycast import boxes_within, cast_rays, sonar_rays
+from .raycast import boxes_within, cast_rays, cone_cast, sonar_rays
 
 #: Echoes of what the map does not hold are kept this long for a replan [s].
 UNMAPPED_WINDOW_S = 4.0
@@ -49,18 +49,20 @@ class PoseEstimator:
         walls_xyxy_m: ``(B, 4)`` the map's wall rectangles, for the EKF's ray casts.
         sonar_range_m: The rangefinders' cutoff.
         odometry_scales: The encoders' ``(distance, rotation)`` scale error (a fault).
+        cone_rad: ``(K,)`` the rays across a sonar's cone (`gaplan_mj.nav.raycast.cone_offsets`).
     """
 
     def __init__(self, pose0, localisation: str, pose_source: str, heading_source: str, sonar_mounts: np.ndarray,
-                 walls_xyxy_m: np.ndarray, sonar_range_m: float, odometry_scales=(1.0, 1.0)):
+                 walls_xyxy_m: np.ndarray, sonar_range_m: float, odometry_scales=(1.0, 1.0), cone_rad: np.ndarray = np.zeros(1)):
         self.odom = Odometry(tuple(pose0), WHEEL_RADIUS_M, TRACK_M, TICK_M, scale_dist=odometry_scales[0], scale_rot=odometry_scales[1])
         self.use_truth = pose_source == "truth"
         self.use_gyro = heading_source == "gyro"
         self.ekf = None
         if localisation == "sonar" and not self.use_truth:
-            self.ekf = SonarEKF(tuple(pose0), sonar_mounts, walls_xyxy_m, TRACK_M, max_range_m=sonar_range_m)
+            self.ekf = SonarEKF(tuple(pose0), sonar_mounts, walls_xyxy_m, TRACK_M, max_range_m=sonar_range_m, cone_rad=cone_rad)
         mounts = np.asarray(sonar_mounts, float)
         self._mount_arr, self._walls, self._rmax = mounts, np.asarray(walls_xyxy_m, float).reshape(-1, 4), float(sonar_range_m)
+        self._cone = np.asarray(cone_rad, float).reshape(-1)
         self._mounts = mounts[:, :2].tolist()
         self._mount_cs = list(zip(np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()))
         self._corr = (0.0, 0.0, 0.0)
@@ -126,11 +128,20 @@ class PoseEstimator:
             mask[ekf.unmapped] = True
         return mask & echo
 
+    def explained_leads(self) -> np.ndarray:
+        """``(8,)`` [rad off each sonar's axis] where across its cone lies the mapped wall
+        that explains its last reading, while the filter tracks; nan where none does
+        (`SonarEKF.explained_lead`)."""
+        ekf = self.ekf
+        if ekf is None or ekf.lost_for:
+            return np.full(len(self._mount_arr), np.nan)
+        return ekf.explained_lead.copy()
+
     def _map_ranges(self) -> np.ndarray:
-        """``(8,)`` [m] the map's ranges along each sonar's axis from the belief (inf: none)."""
+        """``(8,)`` [m] the map's ranges across each sonar's cone from the belief (inf: none)."""
         origins, angles = sonar_rays(self.pose, self._mount_arr)
         near = self._walls[boxes_within(self._walls, self.pose[0], self.pose[1], self._rmax + 0.5)]
-        return cast_rays(origins, angles, near, self._rmax)[0]
+        return cone_cast(lambda o, a: cast_rays(o, a, near, self._rmax), origins, angles, self._cone)[0]
 
     @property
     def in_doubt(self) -> bool:

@@ -3,7 +3,10 @@ the robot is held up (stuck behind something, or following a wall instead of its
 
 A sonar's echo says something lies at that range somewhere in its 30 degree cone, not on
 its axis: an echo counts if any point of its arc lies in the corridor the body sweeps
-driving straight on (half-width plus a margin). The robot keeps a gap it can stop within
+driving straight on (half-width plus a margin). Where the filter explains an echo by a
+mapped wall, it knows where across the cone that wall was met (the ray its prediction
+came from): that point alone counts, so a wall beside the corridor heard at the cone's
+edge does not slow the robot as if it stood ahead. The robot keeps a gap it can stop within
 at half its deceleration, after `GUARD_LATENCY_S` of driving on (a sweep's age, the
 wheels' lag), plus a buffer.
 """
@@ -51,14 +54,20 @@ def guard_arcs(mounts: np.ndarray, n: int = 7) -> list[tuple[int, list[tuple[flo
     return out
 
 
-def guard_gap(ranges_m, arcs) -> float:
+def guard_gap(ranges_m, arcs, mounts=None, leads_rad=None) -> float:
     """How far ahead of the body's front [m] the nearest echo of the guard sonars may
-    lie in the corridor it sweeps driving straight on (inf: nothing there)."""
+    lie in the corridor it sweeps driving straight on (inf: nothing there). With
+    ``leads_rad (8,)`` (nan: not known) and the ``mounts (8, 3)``, an echo known to come
+    from that far off its sonar's axis lies there alone."""
     ahead = math.inf
     for i, rays in arcs:
         r = float(ranges_m[i])
         if r < 0:
             continue
+        if leads_rad is not None and not math.isnan(leads_rad[i]):
+            mx, my, ma = (float(v) for v in mounts[i])
+            a = ma + float(leads_rad[i])
+            rays = [(mx, my, math.cos(a), math.sin(a))]
         for mx, my, c, s_ in rays:
             hx, hy = mx + r * c, my + r * s_
             if hx > 0.0 and abs(hy) < GUARD_HALF_WIDTH_M and hx - GUARD_FRONT_M < ahead:
@@ -74,6 +83,7 @@ class SonarGuard:
 
     def __init__(self, sonar_mounts: np.ndarray, decel_mps2: float, replan_distance_m: float, wait_s: float = GUARD_STUCK_S):
         self.arcs = guard_arcs(sonar_mounts)
+        self._mounts = np.asarray(sonar_mounts, float)
         self.decel = decel_mps2
         self.replan_d = replan_distance_m
         self.wait_s = float(wait_s)
@@ -81,6 +91,7 @@ class SonarGuard:
         self.ahead_m = math.inf
         self._held = np.full(len(sonar_mounts), -1.0)  # each transducer's last reading [m], and when [s]
         self._held_t = np.zeros(len(sonar_mounts))
+        self._held_lead = np.full(len(sonar_mounts), np.nan)
         self._held_s = 0.0
         self._off_s = 0.0
         # the near echoes' arcs, world frame: per reading, its time [s] and (7, 2) [m]
@@ -88,24 +99,30 @@ class SonarGuard:
         self._arc_o = {i: np.array([(mx, my) for mx, my, _, _ in rays]) for i, rays in self.arcs}
         self._arc_u = {i: np.array([(c, s_) for _, _, c, s_ in rays]) for i, rays in self.arcs}
 
-    def cap(self, sonar_m, v_mps: float, t_s: float | None = None, pose=None, unmapped=None) -> float:
+    def cap(self, sonar_m, v_mps: float, t_s: float | None = None, pose=None, unmapped=None, leads_rad=None) -> float:
         """The highest speed [m/s] from which the robot stops short of the echo ahead.
         ``sonar_m (8,)``: the tick's readings, nan for a transducer that did not fire
         (one at a time): its last reading stands in, shortened by how far the robot
         may have driven towards it since (``t_s``: the tick's time [s]). With the
         believed ``pose``, echoes nearer than `GUARD_MEMORY_M` count where they were
         for `GUARD_MEMORY_S`: those of ``unmapped (8,) bool`` (None: all), the things
-        the map does not hold (its walls the path keeps clear of already)."""
+        the map does not hold (its walls the path keeps clear of already).
+        ``leads_rad (8,)``: where across its cone each fresh echo's mapped wall lies
+        (`PoseEstimator.explained_leads`; nan, or None: anywhere)."""
         z = np.asarray(sonar_m, float)
+        lead = None if leads_rad is None else np.asarray(leads_rad, float)
         if np.isnan(z).any() and t_s is not None:
             fresh = np.isfinite(z)
             self._held[fresh], self._held_t[fresh] = z[fresh], t_s
+            if lead is not None:
+                self._held_lead[fresh] = lead[fresh]
+                lead = self._held_lead
             age = t_s - self._held_t
             if pose is not None:
                 keep = fresh if unmapped is None else fresh & np.asarray(unmapped, bool)
                 self._remember(t_s, np.where(keep, z, np.nan), pose)
             z = np.where(self._held > 0.0, np.maximum(self._held - abs(v_mps) * age, 0.01), self._held)
-        self.ahead_m = guard_gap(z, self.arcs)
+        self.ahead_m = guard_gap(z, self.arcs, self._mounts, lead)
         if self._mem and pose is not None:
             self.ahead_m = min(self.ahead_m, self._remembered_gap(pose))
         gap = self.ahead_m - GUARD_BUFFER_M - abs(v_mps) * GUARD_LATENCY_S

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, face_plane_ranges
+from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cone_cast, cone_plane_ranges
 from .correction import AMBIGUOUS_STEPS, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
@@ -90,10 +90,14 @@ class SonarEKF(Relocalisation, Correction):
         track_m: Wheel base the odometry assumes [m].
         max_range_m: The sonars' range; a reading of -1 (nothing within it) is unused.
         pose_sigma0: Initial ``(sx [m], sy [m], sth [rad])``.
+        cone_rad: ``(K,)`` the rays across a sonar's cone, as turns off its axis
+            (`gaplan_mj.nav.raycast.cone_offsets`): a reading is predicted as the
+            nearest of their hits, as the sonar hears the nearest echo. ``[0]``: one ray.
     """
 
     def __init__(self, pose, sonar_mounts: np.ndarray, walls_xyxy_m: np.ndarray, track_m: float,
-                 max_range_m: float = 5.0, noise: EKFNoise = EKFNoise(), pose_sigma0=(0.01, 0.01, 0.01)):
+                 max_range_m: float = 5.0, noise: EKFNoise = EKFNoise(), pose_sigma0=(0.01, 0.01, 0.01),
+                 cone_rad: np.ndarray = np.zeros(1)):
         self.mu = np.array([pose[0], pose[1], pose[2], 1.0, 1.0], float)
         self.P = np.diag([pose_sigma0[0] ** 2, pose_sigma0[1] ** 2, pose_sigma0[2] ** 2, noise.scale_sigma0**2, noise.scale_sigma0**2])
         self.m = np.asarray(sonar_mounts, float)
@@ -101,6 +105,7 @@ class SonarEKF(Relocalisation, Correction):
         self.b = float(track_m)
         self.rmax = float(max_range_m)
         self.n = noise
+        self.cone = np.asarray(cone_rad, float).reshape(-1)
         self._near = self.walls
         self._near_at = None
         self._index = WallIndex(self.walls) if len(self.walls) > INDEX_MIN_BOXES else None
@@ -119,6 +124,10 @@ class SonarEKF(Relocalisation, Correction):
         self.distrusted = np.zeros(len(self.m), bool)
         #: Indices of the last sweep's echoes that no mapped wall explains (nearer).
         self.unmapped = np.zeros(0, int)
+        #: Per sonar, where across its cone [rad off the axis] the map's wall that
+        #: explains its last reading lies (it passed its gate); nan: unexplained, or one
+        #: ray is cast (the prediction cannot tell where in the beam an echo came from).
+        self.explained_lead = np.full(len(self.m), np.nan)
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
         #: ``(expected, passed, occluded)`` of the last 8 readings, for judging whether it is lost
@@ -191,7 +200,8 @@ class SonarEKF(Relocalisation, Correction):
         """`expected`, and with ``sides`` the ``(2, 8)`` ranges of rays `EDGE_RAD` to
         either side (for `edge_spread`), cast in the same call; with ``turned`` ``(idx,
         wide_rad)`` also the ``(2 * len(AMBIGUOUS_STEPS), k)`` ranges of the sonars
-        ``idx`` turned by -+ each step of wide (for `_ambiguous`), else None."""
+        ``idx`` turned by -+ each step of wide (for `_ambiguous`), else None; last, the
+        ``(8,)`` headings [rad] of the rays across each cone that gave its range."""
         x, y, th = (self.mu if mu is None else mu)[:3]
         c, s = math.cos(th), math.sin(th)
         mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
@@ -207,12 +217,13 @@ class SonarEKF(Relocalisation, Correction):
                 for f in AMBIGUOUS_STEPS:
                     rays_o += [origins[ti], origins[ti]]
                     rays_a += [phi[ti] - f * wide, phi[ti] + f * wide]
-            r3, f3 = self._cast(np.vstack(rays_o), np.concatenate(rays_a), x, y)
-            r, face, side = r3[:n], f3[:n], r3[n : 3 * n].reshape(2, n)
+            r3, f3, p3 = self._cast(np.vstack(rays_o), np.concatenate(rays_a), x, y)
+            r, face, side, hit = r3[:n], f3[:n], r3[n : 3 * n].reshape(2, n), p3[:n]
             turned_r = r3[3 * n :].reshape(2 * len(AMBIGUOUS_STEPS), -1)
         else:
-            r, face = self._cast(origins, phi, x, y)
-        cphi, sphi = np.cos(phi), np.sin(phi)
+            r, face, hit = self._cast(origins, phi, x, y)
+        # the ray across the cone that met the nearest wall: the range is its
+        cphi, sphi = np.cos(hit), np.sin(hit)
         dpx, dpy = -s * mx - c * my, c * mx - s * my  # d(origin)/d(theta)
         rf = np.where(np.isfinite(r), r, 0.0)
         fx, fy = face == 0, face == 1
@@ -227,13 +238,17 @@ class SonarEKF(Relocalisation, Correction):
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         if sides:
             # what the side rays (phi -+ EDGE_RAD) would read off the main ray's face
-            side = (side, face_plane_ranges(rf, across, cphi, sphi, fx, EDGE_RAD))
-        return r, face, H, incidence, side, turned_r
+            side = (side, cone_plane_ranges(rf, across, fx, hit, hit - phi, self.cone, EDGE_RAD))
+        return r, face, H, incidence, side, turned_r, hit
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
+        """What the sonars with axes at ``origins (k, 2)``, ``phi (k,)`` read of the map:
+        `cone_cast`'s range, face and the heading of the ray that met it."""
         if self._index is not None:
-            return self._index.cast(origins, phi, self.rmax)
-        return cast_rays(origins, phi, self._boxes_near(x, y), self.rmax)
+            index, rmax = self._index, self.rmax
+            return cone_cast(lambda o, a: index.cast(o, a, rmax), origins, phi, self.cone)
+        near = self._boxes_near(x, y)
+        return cone_cast(lambda o, a: cast_rays(o, a, near, self.rmax), origins, phi, self.cone)
 
     def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray, side_m=None) -> np.ndarray:
         """``(8,)`` [m] how far each predicted ray ``r`` (`expected` at the estimate)
@@ -256,10 +271,12 @@ class SonarEKF(Relocalisation, Correction):
     def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
         """First hits ``(range, face)`` of many rays from near the estimate: through the
         wall index on a big map (each ray against its own buckets' boxes), else against
-        ``boxes_near`` (`_boxes_near` of the estimate). The same values either way."""
+        ``boxes_near`` (`_boxes_near` of the estimate). The same values either way. Each
+        ray is a sonar's axis: the nearest hit across its cone."""
         if self._index is not None:
-            return self._index.cast_each(origins_xy_m, angles_rad, self.rmax)
-        return cast_rays(origins_xy_m, angles_rad, boxes_near, self.rmax)
+            index, rmax = self._index, self.rmax
+            return cone_cast(lambda o, a: index.cast_each(o, a, rmax), origins_xy_m, angles_rad, self.cone)[:2]
+        return cone_cast(lambda o, a: cast_rays(o, a, boxes_near, self.rmax), origins_xy_m, angles_rad, self.cone)[:2]
 
     def _boxes_near(self, x: float, y: float) -> np.ndarray:
         # only walls within sonar range (plus a metre of travel) can be hit: refilter the
@@ -276,18 +293,19 @@ class SonarEKF(Relocalisation, Correction):
         # nearer", not a wall there
         z = np.where(np.asarray(ranges_m, float) >= self.rmax - 1e-9, -1.0, np.asarray(ranges_m, float))
         fired = np.isfinite(z)  # nan: the transducer did not fire this tick (one at a time)
+        self.explained_lead[fired] = np.nan
         if not fired.any():
             self.unmapped = np.zeros(0, int)
             self.lost_for += bool(self.lost_for)  # lost time runs on between readings
             return 0
         wide = self.ambiguity_rad()
         echo_idx = np.flatnonzero(z > 0.0) if wide > 0.0 else np.zeros(0, int)
-        r, face, Hp, inc, side, turned = self._expected(None, sides=True, turned=(echo_idx, wide))
+        r, face, Hp, inc, side, turned, hit = self._expected(None, sides=True, turned=(echo_idx, wide))
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
         if wide > 0.0 and ok.any():  # what another face within the heading's doubt explains says nothing
             cand_idx = np.flatnonzero(ok)
-            ok[cand_idx[self._ambiguous(z, r, face, cand_idx, wide, turned[:, np.searchsorted(echo_idx, cand_idx)])]] = False
+            ok[cand_idx[self._ambiguous(z, r, face, hit, cand_idx, wide, turned[:, np.searchsorted(echo_idx, cand_idx)])]] = False
         spread = self.edge_spread(r, inc, side) if ok.any() else np.zeros(len(r))
         n_expect = int(ok.sum())
         self.unmapped = np.flatnonzero((z > 0.0) & ~seen)
@@ -303,6 +321,8 @@ class SonarEKF(Relocalisation, Correction):
         Sd = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1) + R
         cand = ok.copy()
         ok &= nu * nu <= GATE_CHI2 * Sd
+        if len(self.cone) > 1:
+            self.explained_lead[ok] = (hit - (self.mu[2] + self.m[:, 2]))[ok]
         # echoes from nearer than any mapped wall (or where the map has none): something
         # the map does not hold, if the filter knows where it is
         near = z < rf - np.maximum(UNMAPPED_MIN_M, 3.0 * np.sqrt(Sd))

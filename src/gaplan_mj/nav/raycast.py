@@ -54,6 +54,54 @@ def face_plane_ranges(r_m: np.ndarray, across: np.ndarray, cos_phi: np.ndarray, 
     return (r_m * across) / np.where(a * across > 1e-12, a, np.nan)
 
 
+#: Rays across a sonar's cone lie at most this far apart [rad]: a 12 cm box 1.4 m off
+#: falls on one; a wall square to a ray between two is read 0.1 % long.
+CONE_STEP_RAD = math.radians(5.0)
+
+
+def cone_offsets(half_rad: float, step_rad: float = CONE_STEP_RAD) -> np.ndarray:
+    """``(K,)`` [rad] the rays that stand for a sonar's cone of half-angle ``half_rad``,
+    as turns off its axis, evenly from ``-half_rad`` to ``+half_rad`` at most
+    ``step_rad`` apart (K odd: the axis is one); ``[0]`` for a cone of 0 (one ray)."""
+    if half_rad <= 0.0:
+        return np.zeros(1)
+    n = int(math.ceil(half_rad / step_rad - 1e-9))
+    return np.linspace(-half_rad, half_rad, 2 * n + 1)
+
+
+def cone_cast(cast, origins_xy_m: np.ndarray, phi_rad: np.ndarray, offsets_rad: np.ndarray):
+    """A sonar reads the nearest echo within its cone: ``cast(origins (n, 2), angles
+    (n,)) -> (range, face)`` on the rays ``offsets_rad (K,)`` across each cone (axis
+    ``phi_rad (k,)``), and each cone's nearest hit. Returns ``range (k,)``, ``face
+    (k,)`` and the heading of the ray that gave it ``(k,)`` [rad] (its Jacobian's).
+    One ray (``K == 1``) is cast as it is."""
+    if len(offsets_rad) == 1:
+        r, face = cast(origins_xy_m, phi_rad)
+        return r, face, phi_rad
+    k, K = len(phi_rad), len(offsets_rad)
+    r, face = cast(np.repeat(origins_xy_m, K, axis=0), (phi_rad[:, None] + offsets_rad[None, :]).ravel())
+    r, face = r.reshape(k, K), face.reshape(k, K)
+    j = np.argmin(r, axis=1)  # all inf: the first, and no hit either way
+    rows = np.arange(k)
+    return r[rows, j], face[rows, j], phi_rad + offsets_rad[j]
+
+
+def cone_plane_ranges(r_m: np.ndarray, across: np.ndarray, x_face: np.ndarray, phi_hit_rad: np.ndarray,
+                      lead_rad: np.ndarray, offsets_rad: np.ndarray, turn_rad: float) -> np.ndarray:
+    """`face_plane_ranges` for cones: ``(2, k)`` [m] what each cone turned by
+    ``-turn_rad`` and ``+turn_rad`` would read off the face its ray at ``phi_hit_rad``
+    (``lead_rad`` off the cone's axis; ``across``, its component across the face) meets
+    at ``r_m``, were it the whole wall: the nearest of its rays ``offsets_rad`` on that
+    plane. nan where none meets it."""
+    if len(offsets_rad) == 1:
+        return face_plane_ranges(r_m, across, np.cos(phi_hit_rad), np.sin(phi_hit_rad), x_face, turn_rad)
+    psi = (phi_hit_rad - lead_rad)[None, :, None] + offsets_rad[None, None, :] + np.array([-turn_rad, turn_rad])[:, None, None]
+    comp = np.where(x_face[None, :, None], np.cos(psi), np.sin(psi))
+    a = across[None, :, None]
+    rng = np.where(comp * a > 1e-12, (r_m * across)[None, :, None] / np.where(comp * a > 1e-12, comp, 1.0), np.inf).min(axis=2)
+    return np.where(np.isfinite(rng), rng, np.nan)
+
+
 def boxes_within(boxes_xyxy_m: np.ndarray, x_m: float, y_m: float, reach_m: float) -> np.ndarray:
     """Indices of the rectangles ``(B, 4)`` within ``reach_m`` [m] of ``(x, y)``, in order."""
     b = boxes_xyxy_m

@@ -50,33 +50,37 @@ class Relocalisation:
             rel.append((c0 * dx + s0 * dy, -s0 * dx + c0 * dy, pth - cur[2]))
         rel = np.asarray(rel)  # (K, 3) past poses in the current robot frame
         Z = np.stack([z for _, z in self._sweeps])  # (K, 8)
+        # only the readings there are: one transducer fires at a time, and a cone is
+        # several rays, so casting the seven that did not fire would cost 8 times over
+        ks, js = np.nonzero(np.isfinite(Z))  # (F,) each reading's sweep and sonar
+        zf = Z[ks, js]
         cost = np.empty(len(poses))
         trunc = RELOC_TRUNCATE_M**2
         boxes = self._boxes_near(cur[0], cur[1])
-        use = self.trusted().astype(float)
+        use = self.trusted().astype(float)[js]
+        mx, my, ma = self.m[js, 0], self.m[js, 1], self.m[js, 2]
         for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
             P = poses[a:a + 256]
             c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
-            bx = P[:, 0:1] + c * rel[None, :, 0] - s * rel[None, :, 1]  # (C, K) past robot poses
-            by = P[:, 1:2] + s * rel[None, :, 0] + c * rel[None, :, 1]
-            bth = P[:, 2:3] + rel[None, :, 2]
-            cb, sb = np.cos(bth)[..., None], np.sin(bth)[..., None]
-            mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
-            ox = bx[..., None] + cb * mx - sb * my  # (C, K, 8)
-            oy = by[..., None] + sb * mx + cb * my
-            r, _ = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth[..., None] + ma).ravel(), boxes)
+            rx, ry, rth = rel[ks, 0][None], rel[ks, 1][None], rel[ks, 2][None]
+            bx = P[:, 0:1] + c * rx - s * ry  # (C, F) the past robot pose of each reading
+            by = P[:, 1:2] + s * rx + c * ry
+            bth = P[:, 2:3] + rth
+            cb, sb = np.cos(bth), np.sin(bth)
+            ox = bx + cb * mx - sb * my  # (C, F)
+            oy = by + sb * mx + cb * my
+            r, _ = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth + ma).ravel(), boxes)
             r = r.reshape(ox.shape)
-            zz = np.broadcast_to(Z[None], r.shape)
+            zz = np.broadcast_to(zf[None], r.shape)
             seen, echo = np.isfinite(r), zz > 0.0
             rr_ = np.where(seen, r, 0.0)
             res = np.where(seen & echo, np.minimum((zz - rr_) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
-            res = np.where(np.isnan(zz), 0.0, res)  # a transducer that did not fire says nothing
             if short_weight != 1.0:
                 # an echo nearer than the map's wall, or where the map has none, may be
                 # something the map does not hold; one from beyond a wall cannot be
                 nearer = (zz < rr_ - OCCLUDED_M) & (zz < OCCLUDED_SHARE * rr_) if well_short else zz < rr_
                 res = res * np.where(echo & (~seen | nearer), short_weight, 1.0)
-            cost[a:a + 256] = (res * use).sum(axis=(1, 2))
+            cost[a:a + 256] = (res * use).sum(axis=1)
         return cost
 
     def _trim_sweeps(self) -> None:

@@ -74,7 +74,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     dt = plant.dt
     faults, sensors = FaultSchedule(scn.faults, dt, rng, cspace), Sensors(scn.robot.sensors, plant, scene.boxes_xyxy_m, rng)
     est = PoseEstimator((prof.xy_m[0][0], prof.xy_m[0][1], yaw0), c.localisation, c.pose_source, c.heading_source,
-                        plant.sonar_mounts, scene.walls_xyxy_m, plant.sonar_range_m, faults.odometry_scales)
+                        plant.sonar_mounts, scene.walls_xyxy_m, plant.sonar_range_m, faults.odometry_scales, sensors.sonar.cone)
     sw = Software.of(c, lim, est, plant.sonar_mounts, cspace.grid, sensors.sonar.ideal)
     leg_supervisor = LegSupervisors(scn, lim, replan, _body_clearance(cspace) if c.type == "rpp" else None, prof, sw)
     sup = leg_supervisor(mission.goal)
@@ -82,7 +82,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     n_max, every, log = _ticks(s, dt)
     v_cap = w_cap = math.inf
     on_replan = sw.guard.reset if sw.guard is not None else _nothing
-    walkers = Walkers(scn.world.walkers, dt, s.stop_speed, lim.decel, plant.sonar_mounts) if scn.world.walkers else None
+    walkers = Walkers(scn.world.walkers, dt, s.stop_speed, lim.decel, plant.sonar_mounts, sensors.sonar.cone) if scn.world.walkers else None
     if viewer:
         plant.open_viewer()
     t0, step, next_progress = time.perf_counter(), 0, 1.0
@@ -215,7 +215,7 @@ def _sweep(t: float, dt_s: float, sonar: np.ndarray, sw: Software, sup: Supervis
     unmapped = est.unmapped_mask(sonar)
     sw.movers.update(t, sonar, unmapped, est.pose)
     sw.obstacles.observe(t, est.pose, sonar)
-    v_cap = guard.cap(sonar, v_mps, t, est.pose, unmapped) if guard is not None else math.inf
+    v_cap = guard.cap(sonar, v_mps, t, est.pose, unmapped, est.explained_leads()) if guard is not None else math.inf
     if sw.yielder is not None:
         y_cap, ev = sw.yielder.cap(t, dt_s, sw.movers, v_mps, est.pose)
         # giving way, it stands: no turning on the spot into the person passing

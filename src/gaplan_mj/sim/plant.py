@@ -75,6 +75,7 @@ class Plant:
         self._g_lo, self._g_hi = (int(wall_geoms.min()), int(wall_geoms.max()) + 1) if wall_geoms.size else (0, 0)
         assert self._g_hi - self._g_lo == wall_geoms.size, "the wall geoms are one run of ids (the world body's, in order)"
         self._qpos, self._qvel, self._ctrl, self._sd = d.qpos, d.qvel, d.ctrl, d.sensordata
+        self._sites = [int(m.site(n).id) for n in SONAR_NAMES]
         walkers = [b for b in range(m.nbody) if m.body(b).name.startswith(WALKER_PREFIX)]
         self._walker_mocap = np.array([int(m.body_mocapid[b]) for b in walkers], int)
 
@@ -138,6 +139,30 @@ class Plant:
         reach are not there to tell them apart."""
         sd, cut = self._sd, self.sonar_range_m
         return np.array([r if r < cut else -1.0 for r in (sd[a] for a in self._sonar_adr)])
+
+    def sonar_cone(self, idx: np.ndarray, offsets_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the sonars ``idx (k,)`` hear across their cones at the last sensing step:
+        the nearest hit of the rays turned by ``offsets_rad (K,)`` off each axis (cast by
+        MuJoCo on the scene, as its rangefinders are: the site's own body left out), as
+        ``range (k,)`` [m] (-1: nothing within range) and the incidence there ``(k,)``
+        [rad] (0 off anything but a wall box: a person echoes back)."""
+        m, d, K = self.model, self.data, len(offsets_rad)
+        r, inc = np.full(len(idx), -1.0), np.zeros(len(idx))
+        gid, dist, normal = np.zeros(K, np.int32), np.zeros(K), np.zeros(3 * K)
+        for j, i in enumerate(np.asarray(idx, int)):
+            s = self._sites[i]
+            z = d.site_xmat[s][2::3]  # the site's z axis (the rangefinder's)
+            a = math.atan2(z[1], z[0]) + offsets_rad
+            u = np.column_stack([np.cos(a), np.sin(a), np.zeros(K)])
+            mujoco.mj_multiRay(m, d, d.site_xpos[s], u.ravel(), None, 1, int(m.site_bodyid[s]), gid, dist, normal, K, self.sonar_range_m)
+            got = (dist >= 0.0) & (dist < self.sonar_range_m)
+            if not got.any():
+                continue
+            k = int(np.argmin(np.where(got, dist, np.inf)))
+            r[j] = dist[k]
+            if self._g_lo <= gid[k] < self._g_hi:
+                inc[j] = math.acos(min(abs(float(u[k] @ normal[3 * k:3 * k + 3])), 1.0))
+        return r, inc
 
     def gyro_logged(self) -> float:
         """The IMU gyro's z reading of the last sensing step [rad/s]."""

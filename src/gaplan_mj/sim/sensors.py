@@ -19,7 +19,15 @@ Sonar errors, each drawn from the run's sensor generator:
 - Specular misses: a smooth wall met obliquely reflects the pulse away. The incidence
   on the hit face is found by casting the ray on the world's boxes. A miss becomes
   more likely from ``specular_from_deg`` and certain at ``specular_full_deg``; a missed
-  pulse reads no echo. One ray stands for the 30 deg cone, as in MobileSim.
+  pulse reads no echo.
+
+The beam. A transducer hears the first echo from anywhere in its cone
+(``sonar_cone_deg``, 30 deg): the nearest hit of rays cast by MuJoCo across it, at most
+5 deg apart (`gaplan_mj.nav.raycast.cone_offsets`), and the incidence is that ray's on
+the face it meets. So a wall is read at its square distance when its normal lies in the
+cone, and a 12 cm box straight ahead, between the two front sonars' axes, is heard
+(MobileSim's one ray on the axis misses it until the robot touches it). Ideal sensors,
+or a cone of 0, cast the one ray.
 
 Gyro. The rate is the true yaw rate, plus a bias and white noise. The bias is drawn
 at the start with sigma ``gyro_bias_dps`` and then walks by ``gyro_bias_walk_dps`` per
@@ -33,7 +41,7 @@ import math
 
 import numpy as np
 
-from ..nav.raycast import boxes_within, cast_rays, sonar_rays
+from ..nav.raycast import boxes_within, cast_rays, cone_offsets, sonar_rays
 
 #: ARCOS's legacy firing period, one transducer at a time [s] (see the module's text).
 SONAR_PERIOD_S = 0.04
@@ -60,6 +68,8 @@ class SonarModel:
         self.boxes = np.asarray(boxes_xyxy_m, float).reshape(-1, 4)
         self.rmax = float(range_m)
         self.period = SONAR_PERIOD_S
+        #: ``(K,)`` [rad] the rays across the cone, as turns off the axis (``[0]``: one ray)
+        self.cone = cone_offsets(cfg.cone_half_rad)
         #: the firing order (``robot.sensors.polling``), the next place in it, and how
         #: many have fired
         self._seq = np.asarray(cfg.polling, int)
@@ -71,10 +81,12 @@ class SonarModel:
         lo, hi = math.radians(cfg.specular_from_deg), math.radians(cfg.specular_full_deg)
         self._spec = (lo, max(hi, lo + 1e-9))
 
-    def read(self, t_s: float, raw_m: np.ndarray, pose) -> np.ndarray:
+    def read(self, t_s: float, raw_m: np.ndarray, pose, cone=None) -> np.ndarray:
         """``(8,)`` [m]: the readings of the transducers that fired by ``t_s`` since the
         last tick (nan for the others), from the simulator's exact ranges ``raw_m`` (-1:
-        nothing) and the true ``pose``."""
+        nothing) on the axes and the true ``pose``; or, with ``cone(idx) -> (range (k,),
+        incidence (k,))`` (`Plant.sonar_cone` over `cone`), from what it hears across the
+        cones of those that fired."""
         raw = np.asarray(raw_m, float)
         if self.ideal:
             return raw.copy()
@@ -86,7 +98,12 @@ class SonarModel:
         idx = self._seq[(self._next + np.arange(k)) % len(self._seq)]
         self._next = int((self._next + k) % len(self._seq))
         self._fired = due
-        out[idx] = self._corrupt(idx, raw[idx], pose)
+        if cone is not None and len(self.cone) > 1:
+            r, inc = cone(idx)
+            out[idx] = self._corrupt(r, inc)
+        else:
+            r = raw[idx]
+            out[idx] = self._corrupt(r, self._incidence(idx, pose, r) if (r > 0.0).any() else np.zeros(len(r)))
         return out
 
     def hold(self, readings_m: np.ndarray) -> np.ndarray:
@@ -96,12 +113,13 @@ class SonarModel:
         self.held[fresh] = readings_m[fresh]
         return self.held.copy()
 
-    def _corrupt(self, idx: np.ndarray, r: np.ndarray, pose) -> np.ndarray:
+    def _corrupt(self, r: np.ndarray, inc: np.ndarray) -> np.ndarray:
+        """The readings ``r (k,)`` [m] (-1: no echo), met at incidences ``inc (k,)``
+        [rad], with the errors drawn on them."""
         c = self.cfg
         r = r.copy()
         echo = r > 0.0
         if echo.any():
-            inc = self._incidence(idx, pose, r)
             lo, hi = self._spec
             p_miss = np.clip((inc - lo) / (hi - lo), 0.0, 1.0)
             miss = echo & (self.rng.random(len(r)) < p_miss)
@@ -164,4 +182,6 @@ class Sensors:
 
     def sweep(self, t_s: float, plant, faults) -> np.ndarray:
         """A tick's readings ``(8,)`` [m] (nan: not fired), the faults' noise on them."""
-        return faults.sonar(self.sonar.read(t_s, plant.sonar(), plant.true_pose()), plant.sonar_range_m)
+        cone = self.sonar.cone
+        heard = self.sonar.read(t_s, plant.sonar(), plant.true_pose(), lambda idx: plant.sonar_cone(idx, cone))
+        return faults.sonar(heard, plant.sonar_range_m)

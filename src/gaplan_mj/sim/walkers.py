@@ -114,12 +114,14 @@ class Walkers:
         stop_speed_mps: Commanded speed below which the robot stands still [m/s].
         decel_mps2: The robot's braking (judging whether a touch was avoidable).
         sonar_mounts: ``(8, 3)`` the sonars (who saw a walker when); None: no judging.
+        cone_rad: ``(K,)`` the rays across a sonar's cone (`gaplan_mj.nav.raycast.cone_offsets`).
     """
 
     #: Steps whose positions are computed at once (a second at 2 ms).
     CHUNK = 500
 
-    def __init__(self, cfgs, dt_s: float, stop_speed_mps: float, decel_mps2: float = 0.75, sonar_mounts: np.ndarray | None = None):
+    def __init__(self, cfgs, dt_s: float, stop_speed_mps: float, decel_mps2: float = 0.75, sonar_mounts: np.ndarray | None = None,
+                 cone_rad: np.ndarray = np.zeros(1)):
         self.routes = [Route(c.path, c.speed_mps, c.start_s, c.wait_s, c.loop) for c in cfgs]
         self.social = np.array([c.behaviour == "social_force" for c in cfgs], bool)
         self._speeds = np.array([c.speed_mps for c in cfgs], float)
@@ -129,6 +131,7 @@ class Walkers:
         self.radii = np.array([c.radius_m for c in cfgs], float)
         self._still_mps, self._decel = stop_speed_mps, decel_mps2
         self._mounts = None if sonar_mounts is None else np.asarray(sonar_mounts, float)
+        self._cone = np.asarray(cone_rad, float).reshape(-1)
         # per walker: since when a sonar has seen it (nan: not in view), the robot's
         # speed then [m/s], and when it was last seen [s]
         n = len(self.routes)
@@ -214,15 +217,17 @@ class Walkers:
         return bool((d2 < (self.radii + ROBOT_RADIUS_M) ** 2).any())
 
     def _look(self, t_s: float, sonar_m: np.ndarray, pose, xy_m: np.ndarray, v_mps: float) -> None:
-        """Which walkers a sonar reads, by the truth: a ray whose range is where it
-        meets the walker's circle (to 1 cm) sees it."""
+        """Which walkers a sonar reads, by the truth: a sonar whose range is where its
+        cone's rays first meet the walker's circle (to 1 cm) sees it."""
         o, a = sonar_rays(pose, self._mounts)
-        ux, uy = np.cos(a), np.sin(a)
-        dx, dy = xy_m[None, :, 0] - o[:, 0, None], xy_m[None, :, 1] - o[:, 1, None]  # (8, W)
-        along = dx * ux[:, None] + dy * uy[:, None]
+        a = a[:, None] + self._cone[None, :]  # (8, K)
+        ux, uy = np.cos(a)[..., None], np.sin(a)[..., None]
+        dx, dy = xy_m[None, None, :, 0] - o[:, 0, None, None], xy_m[None, None, :, 1] - o[:, 1, None, None]  # (8, 1, W)
+        along = dx * ux + dy * uy  # (8, K, W)
         perp2 = dx * dx + dy * dy - along * along
-        disc = self.radii[None, :] ** 2 - perp2
-        hit_m = np.where(disc >= 0.0, along - np.sqrt(np.maximum(disc, 0.0)), -1.0)
+        disc = self.radii[None, None, :] ** 2 - perp2
+        hit_m = np.where((disc >= 0.0) & (along > 0.0), along - np.sqrt(np.maximum(disc, 0.0)), np.inf).min(axis=1)
+        hit_m = np.where(np.isfinite(hit_m), hit_m, -1.0)
         r = np.asarray(sonar_m, float)
         seen = ((r[:, None] > 0.0) & (hit_m > 0.0) & (np.abs(hit_m - r[:, None]) < 0.01)).any(axis=0)
         # a sighting starts when the walker is seen walking: a person standing still
