@@ -461,3 +461,49 @@ def test_an_update_that_turns_the_ray_off_its_wall_is_not_made(monkeypatch):
     assert used == 0 and ekf.pose == pytest.approx(pose)
     used, ekf = one_reading(math.inf)
     assert used == 1 and abs(ekf.pose[2] - pose[2]) > 0.05
+
+
+@pytest.mark.parametrize("cone_deg", [0.0, 30.0])
+def test_the_search_costs_only_the_readings_there_are_as_a_reading_by_reading_sum(cone_deg):
+    """Relocalisation's cost of the stored sweeps, one transducer firing per tick (nan for
+    the others), against the sum worked reading by reading: each
+    reading's sonar cast (across its cone) from a candidate pose, its squared residual
+    truncated at 0.1 m, an echo where the map has nothing or nothing where it has a wall
+    costing the truncation; a transducer that did not fire costs nothing. The robot
+    stands still; each sweep is placed by the estimate's change since it."""
+    from gaplan_mj.nav.raycast import cone_cast, cone_offsets
+
+    cone = cone_offsets(math.radians(cone_deg / 2.0))
+    truth = (1.0, 1.0, 0.3)
+    ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M, cone_rad=cone)
+    rng = np.random.default_rng(5)
+    for k in range(48):
+        z = np.full(8, np.nan)
+        i = k % 8
+        o = np.array([[truth[0] + math.cos(truth[2]) * MOUNTS[i, 0] - math.sin(truth[2]) * MOUNTS[i, 1],
+                       truth[1] + math.sin(truth[2]) * MOUNTS[i, 0] + math.cos(truth[2]) * MOUNTS[i, 1]]])
+        r = cone_cast(lambda oo, aa: cast_rays(oo, aa, ROOM, 5.0), o, np.array([truth[2] + MOUNTS[i, 2]]), cone)[0][0]
+        z[i] = r + rng.normal(0.0, 0.02) if np.isfinite(r) else -1.0
+        ekf.update(z)
+    poses = np.array([ekf.pose, (1.05, 0.97, 0.33), (0.9, 1.1, 0.2)])
+    got = ekf.sweep_cost(poses)
+    stored = [(p, z) for p, z in ekf._sweeps]
+    want = np.zeros(len(poses))
+    cx, cy, cth = ekf.pose
+    for c, (ax, ay, ath) in enumerate(poses):
+        for (qx, qy, qth), z in stored:
+            # a stored sweep is placed where the candidate is, moved as the estimate
+            # moved since it (here only the corrections' steps)
+            dx, dy = qx - cx, qy - cy
+            rx, ry = math.cos(cth) * dx + math.sin(cth) * dy, -math.sin(cth) * dx + math.cos(cth) * dy
+            px, py, pth = ax + math.cos(ath) * rx - math.sin(ath) * ry, ay + math.sin(ath) * rx + math.cos(ath) * ry, ath + qth - cth
+            for i in np.flatnonzero(np.isfinite(z)):
+                o = np.array([[px + math.cos(pth) * MOUNTS[i, 0] - math.sin(pth) * MOUNTS[i, 1],
+                               py + math.sin(pth) * MOUNTS[i, 0] + math.cos(pth) * MOUNTS[i, 1]]])
+                r = cone_cast(lambda oo, aa: cast_rays(oo, aa, ROOM, 5.0), o, np.array([pth + MOUNTS[i, 2]]), cone)[0][0]
+                if np.isfinite(r) and z[i] > 0:
+                    want[c] += min((z[i] - r) ** 2, 0.1**2)
+                elif np.isfinite(r) != (z[i] > 0):
+                    want[c] += 0.1**2
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    assert want[0] < want[1] < want[2]

@@ -121,7 +121,7 @@ def test_a_sonar_hears_the_wall_square_to_it_across_its_cone():
     # every sonar: the filter's model of the beam is what MuJoCo's rays hear
     got, _ = plant.sonar_cone(np.arange(8), cone)
     np.testing.assert_allclose(np.where(got > 0, got, np.inf), r_ekf, atol=1e-6)
-    model = SonarModel(SensorsConfig(**QUIET), plant.sonar_mounts, plant.scene.boxes_xyxy_m, 5.0, np.random.default_rng(0))
+    model = SonarModel(SensorsConfig(sonar_cone_deg=30.0, **QUIET), plant.sonar_mounts, plant.scene.boxes_xyxy_m, 5.0, np.random.default_rng(0))
     heard = model.read(0.0, plant.sonar(), (x, y, th), lambda idx: plant.sonar_cone(idx, model.cone))
     assert heard[0] == pytest.approx(got[0]) and np.isnan(heard[1:]).all()  # transducer 0 fires first
 
@@ -140,7 +140,8 @@ def test_a_small_box_between_the_front_sonars_axes_is_heard():
 
 
 def test_a_specular_miss_follows_the_incidence_the_cone_gives():
-    cfg = SensorsConfig(sonar_noise_m=0.0, sonar_noise_per_m=0.0, sonar_dropout=0.0, specular_from_deg=10.0, specular_full_deg=20.0)
+    cfg = SensorsConfig(sonar_noise_m=0.0, sonar_noise_per_m=0.0, sonar_dropout=0.0, specular_from_deg=10.0, specular_full_deg=20.0,
+                        sonar_cone_deg=30.0)
     model = SonarModel(cfg, MOUNTS, np.zeros((0, 4)), 5.0, np.random.default_rng(0))
     for k, (inc_deg, want) in enumerate(((5.0, 1.5), (25.0, -1.0))):
         r = model.read(k * SONAR_PERIOD_S, np.full(8, 9.0), (0.0, 0.0, 0.0), lambda idx: (np.full(len(idx), 1.5), np.full(len(idx), math.radians(inc_deg))))
