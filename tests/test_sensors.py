@@ -163,10 +163,10 @@ def test_cone_plane_ranges_agree_with_casting_the_turned_cone():
     r, face, hit = cone_cast(cast, o, phi, cone)
     assert (face == 0).all()
     across = np.cos(hit)
-    got = cone_plane_ranges(r, across, face == 0, hit, hit - phi, cone, 0.05)
+    got = cone_plane_ranges(r, across, face == 0, phi, cone, 0.05)
     for j, turn in enumerate((-0.05, 0.05)):
         np.testing.assert_allclose(got[j], cone_cast(cast, o, phi + turn, cone)[0], rtol=1e-12)
-    one = cone_plane_ranges(r, across, face == 0, hit, np.zeros(40), np.zeros(1), 0.05)
+    one = cone_plane_ranges(r, across, face == 0, hit, np.zeros(1), 0.05)
     np.testing.assert_array_equal(one, face_plane_ranges(r, across, np.cos(hit), np.sin(hit), face == 0, 0.05))
 
 

@@ -59,10 +59,10 @@ class Correction:
         0.05 rad, three readings of a jagged SLAM wall 3 m off, each matching the truth
         to 3 cm, turned the estimate 0.1 rad the wrong way, and the robot drove off its
         path. The edge spread (a hundredth of a radian) cannot see an edge that far."""
-        lead = hit[idx] - (self.mu[2] + self.m[idx, 2])
+        axis = self.mu[2] + self.m[idx, 2]
         fx = face[idx] == 0
         across = np.where(fx, np.cos(hit[idx]), np.sin(hit[idx]))
-        plane = np.vstack([cone_plane_ranges(r[idx], across, fx, hit[idx], lead, self.cone, f * wide) for f in AMBIGUOUS_STEPS])
+        plane = np.vstack([cone_plane_ranges(r[idx], across, fx, axis, self.cone, f * wide) for f in AMBIGUOUS_STEPS])
         other = ~(np.abs(turned_m - plane) <= FACE_TOL_M)  # nothing (inf) or no plane (nan), or another face
         # better, and by itself a fit (within 3 of the sonar's sigmas): an echo of
         # something unmapped, nearer than every face, is no face's

@@ -238,7 +238,7 @@ class SonarEKF(Relocalisation, Correction):
         incidence = np.arccos(np.minimum(np.abs(across), 1.0))
         if sides:
             # what the side rays (phi -+ EDGE_RAD) would read off the main ray's face
-            side = (side, cone_plane_ranges(rf, across, fx, hit, hit - phi, self.cone, EDGE_RAD))
+            side = (side, cone_plane_ranges(rf, across, fx, phi, self.cone, EDGE_RAD))
         return r, face, H, incidence, side, turned_r, hit
 
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):

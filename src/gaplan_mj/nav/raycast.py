@@ -86,19 +86,19 @@ def cone_cast(cast, origins_xy_m: np.ndarray, phi_rad: np.ndarray, offsets_rad: 
     return r[rows, j], face[rows, j], phi_rad + offsets_rad[j]
 
 
-def cone_plane_ranges(r_m: np.ndarray, across: np.ndarray, x_face: np.ndarray, phi_hit_rad: np.ndarray,
-                      lead_rad: np.ndarray, offsets_rad: np.ndarray, turn_rad: float) -> np.ndarray:
-    """`face_plane_ranges` for cones: ``(2, k)`` [m] what each cone turned by
-    ``-turn_rad`` and ``+turn_rad`` would read off the face its ray at ``phi_hit_rad``
-    (``lead_rad`` off the cone's axis; ``across``, its component across the face) meets
-    at ``r_m``, were it the whole wall: the nearest of its rays ``offsets_rad`` on that
-    plane. nan where none meets it."""
+def cone_plane_ranges(r_m: np.ndarray, across: np.ndarray, x_face: np.ndarray, axis_rad: np.ndarray,
+                      offsets_rad: np.ndarray, turn_rad: float) -> np.ndarray:
+    """`face_plane_ranges` for cones: ``(2, k)`` [m] what each cone (axis ``axis_rad``)
+    turned by ``-turn_rad`` and ``+turn_rad`` would read off the face its nearest ray met
+    at ``r_m`` (``across``: that ray's component across the face), were it the whole
+    wall: the nearest of its rays ``offsets_rad`` on that plane. nan where none meets it.
+    One ray is `face_plane_ranges`, the axis being the ray."""
     if len(offsets_rad) == 1:
-        return face_plane_ranges(r_m, across, np.cos(phi_hit_rad), np.sin(phi_hit_rad), x_face, turn_rad)
-    psi = (phi_hit_rad - lead_rad)[None, :, None] + offsets_rad[None, None, :] + np.array([-turn_rad, turn_rad])[:, None, None]
+        return face_plane_ranges(r_m, across, np.cos(axis_rad), np.sin(axis_rad), x_face, turn_rad)
+    psi = axis_rad[None, :, None] + offsets_rad[None, None, :] + np.array([-turn_rad, turn_rad])[:, None, None]
     comp = np.where(x_face[None, :, None], np.cos(psi), np.sin(psi))
-    a = across[None, :, None]
-    rng = np.where(comp * a > 1e-12, (r_m * across)[None, :, None] / np.where(comp * a > 1e-12, comp, 1.0), np.inf).min(axis=2)
+    meets = comp * across[None, :, None] > 1e-12
+    rng = np.where(meets, (r_m * across)[None, :, None] / np.where(meets, comp, 1.0), np.inf).min(axis=2)
     return np.where(np.isfinite(rng), rng, np.nan)
 
 

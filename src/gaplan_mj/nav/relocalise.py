@@ -59,10 +59,10 @@ class Relocalisation:
         boxes = self._boxes_near(cur[0], cur[1])
         use = self.trusted().astype(float)[js]
         mx, my, ma = self.m[js, 0], self.m[js, 1], self.m[js, 2]
+        rx, ry, rth = rel[ks, 0][None], rel[ks, 1][None], rel[ks, 2][None]  # (1, F) each reading's past pose
         for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
             P = poses[a:a + 256]
             c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
-            rx, ry, rth = rel[ks, 0][None], rel[ks, 1][None], rel[ks, 2][None]
             bx = P[:, 0:1] + c * rx - s * ry  # (C, F) the past robot pose of each reading
             by = P[:, 1:2] + s * rx + c * ry
             bth = P[:, 2:3] + rth

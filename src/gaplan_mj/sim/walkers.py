@@ -226,8 +226,7 @@ class Walkers:
         along = dx * ux + dy * uy  # (8, K, W)
         perp2 = dx * dx + dy * dy - along * along
         disc = self.radii[None, None, :] ** 2 - perp2
-        hit_m = np.where((disc >= 0.0) & (along > 0.0), along - np.sqrt(np.maximum(disc, 0.0)), np.inf).min(axis=1)
-        hit_m = np.where(np.isfinite(hit_m), hit_m, -1.0)
+        hit_m = np.where((disc >= 0.0) & (along > 0.0), along - np.sqrt(np.maximum(disc, 0.0)), np.inf).min(axis=1)  # inf: missed
         r = np.asarray(sonar_m, float)
         seen = ((r[:, None] > 0.0) & (hit_m > 0.0) & (np.abs(hit_m - r[:, None]) < 0.01)).any(axis=0)
         # a sighting starts when the walker is seen walking: a person standing still
