@@ -8,7 +8,7 @@ import pytest
 
 from gaplan_mj.config import ControllerConfig
 from gaplan_mj.nav.events import Event, event
-from gaplan_mj.nav.followers import SHIM_EXIT_RAD, RegulatedPurePursuit, RotationShim, make_follower
+from gaplan_mj.nav.followers import SHIM_EXIT_RAD, BackUp, RegulatedPurePursuit, RotationShim, make_follower
 from gaplan_mj.nav.guard import GUARD_OFF_PATH_S, GUARD_STUCK_S, SonarGuard
 from gaplan_mj.nav.monitors import SLIP_BACKOFF, SLIP_WINDOW, OffPath, SlipMonitor
 from gaplan_mj.nav.supervisor import DOCK_AFTER_S, Supervisor
@@ -267,3 +267,46 @@ def test_rotation_shim_turns_in_place_first_and_the_ghost_waits():
     # aligned at the start: the shim stands aside from the first command
     g = make_follower(c, prof, LIM)
     assert g.command((0.0, 0.0, 0.05), 0.002).v >= 0.0 and g.active is False
+
+
+def test_back_up_drives_straight_back_its_distance_then_hands_over():
+    prof = straight()
+    c = ControllerConfig(type="pid")
+    f = BackUp(make_follower(c, prof, LIM), prof, 0.05, 0.08)
+    x, y, th = 0.5, 0.0, math.pi / 2  # facing 90 deg off the path: the shim will turn
+    first = f.command((x, y, th), 0.002)
+    assert first.v == -0.08 and first.w == 0.0 and f.active
+    steps = 0
+    while f.active and steps < 5000:
+        cmd = f.command((x, y, th), 0.002)
+        x, y = x + cmd.v * math.cos(th) * 0.002, y + cmd.v * math.sin(th) * 0.002
+        steps += 1
+    # backed 5 cm straight back (to within a step's 0.16 mm), then the shim turns on the spot
+    assert y == pytest.approx(-0.05, abs=2e-4) and x == pytest.approx(0.5, abs=1e-12)
+    nxt = f.command((x, y, th), 0.002)
+    assert nxt.v == 0.0 and nxt.w < 0.0
+    assert not f.done
+
+
+def test_room_to_turn_and_to_back_up_by_hand():
+    """Every sonar at the front centre looking ahead but one at the rear looking back:
+    a reading of 0.05 m ahead puts its 30 deg arc's nearest point (at the cone's edge)
+    hypot(0.16 + 0.05 cos 15, 0.05 sin 15) = 0.20870 m from the centre; one of 0.10 m
+    behind lies 0.17 + 0.10 cos 15 - 0.175 = 0.09159 m behind the rear. An echo the
+    filter explains lies on its lead's ray alone."""
+    mounts = np.zeros((8, 3))
+    mounts[:, 0] = 0.16
+    mounts[7] = (-0.17, 0.0, math.pi)
+    g = SonarGuard(mounts, decel_mps2=0.75, replan_distance_m=0.3)
+    assert g.room_m(0.175, 0.1395, 0.189) == (math.inf, math.inf)  # nothing heard yet
+    z = np.full(8, -1.0)
+    z[2], z[7] = 0.05, 0.10
+    g.cap(z, 0.0)
+    turn, behind = g.room_m(0.175, 0.1395, 0.189)
+    c15, s15 = math.cos(math.radians(15)), math.sin(math.radians(15))
+    assert turn == pytest.approx(math.hypot(0.16 + 0.05 * c15, 0.05 * s15) - 0.189, abs=1e-12)
+    assert behind == pytest.approx(0.17 + 0.10 * c15 - 0.175, abs=1e-12)
+    leads = np.full(8, np.nan)
+    leads[2] = 0.0  # the wall was met on the axis
+    g.cap(z, 0.0, leads_rad=leads)
+    assert g.room_m(0.175, 0.1395, 0.189)[0] == pytest.approx(0.16 + 0.05 - 0.189, abs=1e-12)

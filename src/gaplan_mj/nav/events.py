@@ -30,6 +30,7 @@ TEMPLATES: dict[str, str] = {
     "yielding": "a mover {range_m:.2f} m off (sonar {sonar}), coming at {approach_mps:.2f} m/s, at t = {t:.2f} s: stopping to let it pass",
     "replan_failed": "replan {n} from ({x_m:.3f}, {y_m:.3f}) m at t = {t:.2f} s found no feasible path: stopped",
     "replanned": "replan {n} from ({x_m:.3f}, {y_m:.3f}) m at t = {t:.2f} s: {remaining_m:.2f} m to the goal",
+    "backing_up": "{room_m:.3f} m of room ahead to turn in place at t = {t:.2f} s: backing up {distance_m:.3f} m first",
     "docking": "at the end of the path {distance_m:.3f} m from the goal at t = {t:.2f} s: turning to it and creeping on",
     "false_goal": "the robot believes the goal is reached, but it is truly {distance_m:.3f} m from it",
     "false_heading": "the robot believes it faces the goal's heading, but it is truly {error_deg:.1f} deg off "

@@ -8,7 +8,9 @@ the path is done, and the reference point being chased (for the log).
 * ``rpp`` — Regulated Pure Pursuit (Nav2's RPP): a lookahead scaled with speed, the
   speed regulated by curvature, by the nearness of walls and on the approach to the end;
 * `RotationShim` wraps any of them: first turn in place toward the path (Nav2's
-  RotationShimController), then hand over.
+  RotationShimController), then hand over;
+* `BackUp` wraps any follower too: first back straight up a few centimetres (Nav2's
+  BackUp behaviour), where something unmapped stands too near for the body to turn.
 
 `make_follower` builds the one ``controller.type`` names.
 """
@@ -73,6 +75,45 @@ class RotationShim:
         self.turned_s += dt_s
         w = max(-self.w_max, min(self.w_max, SHIM_GAIN * e))
         return Command(0.0, w, ct, wrap(h - th), s_r, 0.0)
+
+    @property
+    def done(self) -> bool:
+        return self.active is False and self.inner.done
+
+    def reference_xy(self) -> tuple[float, float]:
+        return self.inner.reference_xy()
+
+    @property
+    def time_scale(self) -> float:
+        return self.inner.time_scale
+
+    @time_scale.setter
+    def time_scale(self, value: float) -> None:
+        self.inner.time_scale = value
+
+
+class BackUp:
+    """Back straight up by ``distance_m`` [m] (by the estimate) at ``speed_mps``, then
+    hand over to ``inner`` for good: the room a turn in place needs, where the guard
+    stopped the robot a few centimetres short of a box its corners would sweep."""
+
+    def __init__(self, inner: Follower, prof: PathProfile, distance_m: float, speed_mps: float):
+        self.inner = inner
+        self.tracker = PathTracker(prof)
+        self.distance_m, self.speed = float(distance_m), float(speed_mps)
+        self.active = True
+        self._from: tuple[float, float] | None = None
+
+    def command(self, pose, dt_s: float) -> Command:
+        if self.active:
+            x, y, th = pose
+            if self._from is None:
+                self._from = (x, y)
+            self.active = math.hypot(x - self._from[0], y - self._from[1]) < self.distance_m
+        if not self.active:
+            return self.inner.command(pose, dt_s)
+        s_r, ct, h, _ = self.tracker.locate(x, y)
+        return Command(-self.speed, 0.0, ct, wrap(h - th), s_r, 0.0)
 
     @property
     def done(self) -> bool:

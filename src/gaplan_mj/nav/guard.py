@@ -98,6 +98,13 @@ class SonarGuard:
         self._mem: deque[tuple[float, np.ndarray]] = deque()
         self._arc_o = {i: np.array([(mx, my) for mx, my, _, _ in rays]) for i, rays in self.arcs}
         self._arc_u = {i: np.array([(c, s_) for _, _, c, s_ in rays]) for i, rays in self.arcs}
+        # every sonar's arc (for the room around the body), and the last readings
+        m = self._mounts
+        a = m[:, 2:3] + np.linspace(-SONAR_HALF_CONE_RAD, SONAR_HALF_CONE_RAD, 7)[None, :]
+        self._all_o = np.broadcast_to(m[:, None, :2], a.shape + (2,))
+        self._all_u = np.stack([np.cos(a), np.sin(a)], axis=-1)
+        self._z = np.full(len(m), -1.0)
+        self._z_lead = np.full(len(m), np.nan)
 
     def cap(self, sonar_m, v_mps: float, t_s: float | None = None, pose=None, unmapped=None, leads_rad=None) -> float:
         """The highest speed [m/s] from which the robot stops short of the echo ahead.
@@ -123,10 +130,35 @@ class SonarGuard:
                 self._remember(t_s, np.where(keep, z, np.nan), pose)
             z = np.where(self._held > 0.0, np.maximum(self._held - abs(v_mps) * age, 0.01), self._held)
         self.ahead_m = guard_gap(z, self.arcs, self._mounts, lead)
+        self._z = z
+        self._z_lead = np.full(len(z), np.nan) if lead is None else lead.copy()
         if self._mem and pose is not None:
             self.ahead_m = min(self.ahead_m, self._remembered_gap(pose))
         gap = self.ahead_m - GUARD_BUFFER_M - abs(v_mps) * GUARD_LATENCY_S
         return math.sqrt(2.0 * GUARD_DECEL_SHARE * self.decel * max(0.0, gap))
+
+    def room_m(self, rear_m: float, half_width_m: float, circumradius_m: float) -> tuple[float, float]:
+        """``(turn, behind)`` [m] by the last readings of all the sonars: the room the
+        body has to turn in place short of what lies ahead of its axle (the nearest
+        point any echo's arc may lie at there, from its centre, less its
+        ``circumradius_m``), and to back straight up (how far
+        behind its rear, ``rear_m`` from the centre, the nearest such point lies in the
+        corridor of ``half_width_m`` plus `GUARD_BUFFER_M`). inf: nothing there. An echo
+        the filter explains lies where its wall was met alone, as for `cap`."""
+        z = self._z
+        p = self._all_o + self._all_u * np.where(z > 0.0, z, np.nan)[:, None, None]
+        known = np.flatnonzero(np.isfinite(self._z_lead) & (z > 0.0))
+        if len(known):  # the lead's ray, its point repeated across the arc
+            a = self._mounts[known, 2] + self._z_lead[known]
+            p[known] = (self._mounts[known, :2] + np.column_stack([np.cos(a), np.sin(a)]) * z[known, None])[:, None, :]
+        p = p.reshape(-1, 2)
+        p = p[np.isfinite(p[:, 0])]
+        if not len(p):
+            return math.inf, math.inf
+        ahead = p[:, 0] > 0.0  # what backing up moves away from
+        turn = float(np.hypot(p[ahead, 0], p[ahead, 1]).min()) - circumradius_m if ahead.any() else math.inf
+        back = (p[:, 0] < -rear_m) & (np.abs(p[:, 1]) < half_width_m + GUARD_BUFFER_M)
+        return turn, float(-p[back, 0].max() - rear_m) if back.any() else math.inf
 
     def _remember(self, t_s: float, z: np.ndarray, pose) -> None:
         while self._mem and self._mem[0][0] < t_s - GUARD_MEMORY_S:

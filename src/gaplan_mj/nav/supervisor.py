@@ -18,7 +18,7 @@ from .control import WHEEL_RADIUS_M, Command, GoalApproach, PathTracker, wrap
 from .profile import Limits, profile
 from .estimator import UNMAPPED_WINDOW_S, PoseEstimator
 from .events import Event, event
-from .followers import Follower, RotationShim, make_follower
+from .followers import BackUp, Follower, RotationShim, make_follower
 from .monitors import OffPath
 from .movers import MoverWatch
 from .obstacle_layer import ObstacleLayer
@@ -33,6 +33,13 @@ REST_SWEEPS_WAIT_S = 2.5
 #: wheels' PI does not move the robot below a few hundredths).
 TURN_GAIN = 1.5
 TURN_MIN_RADPS = 0.12
+#: Before a new path, the room the body keeps to turn in place [m]: short of it, it
+#: backs straight up (at most this far [m], at this speed [m/s], if the room behind is
+#: that and this buffer [m]).
+TURN_ROOM_M = 0.03
+BACKUP_MAX_M = 0.15
+BACKUP_MPS = 0.08
+BACKUP_BEHIND_M = 0.05
 #: The truth's tracker (what the crosstrack figures measure) looks along the whole path
 #: when the local search finds the robot this far off it [m] (`PathTracker`).
 TRUTH_REACQUIRE_M = 0.1
@@ -61,13 +68,17 @@ class Supervisor:
         obstacles: The run's `ObstacleLayer`: what held the robot up is marked into it
             before a replan, and every replan plans round its marks.
         movers: The run's `MoverWatch`: echoes of things seen moving are not marked.
+        room: ``() -> (turn [m], behind [m]) | None``: the room the body has to turn in
+            place and to back up (`gaplan_mj.nav.guard.SonarGuard.room_m`); short of
+            `TURN_ROOM_M` to turn, a new path starts by backing up (`BackUp`).
     """
 
     def __init__(self, ctrl, goal_xy_m, tolerance_m: float, stop_speed_mps: float, limits: Limits, replan=None,
                  clearance_m=None, heading_rad: float | None = None, heading_tol_rad: float = math.radians(5.0),
-                 events: list[Event] | None = None, obstacles: ObstacleLayer | None = None, movers: MoverWatch | None = None):
+                 events: list[Event] | None = None, obstacles: ObstacleLayer | None = None, movers: MoverWatch | None = None,
+                 room: Callable[[], tuple[float, float] | None] | None = None):
         self.ctrl, self.lim, self.replan = ctrl, limits, replan
-        self.obstacles, self.movers = obstacles, movers
+        self.obstacles, self.movers, self.room = obstacles, movers, room
         self.clearance_m = clearance_m
         self.gx, self.gy = float(goal_xy_m[0]), float(goal_xy_m[1])
         self.tol, self.still = tolerance_m, stop_speed_mps
@@ -117,8 +128,8 @@ class Supervisor:
     def command(self, pose, dt_s: float) -> Command:
         f = self.follower
         self.cmd = cmd = f.command(pose, dt_s)
-        if f.__class__ is RotationShim and f.active is False:
-            self.follower = f.inner  # turned: the shim stands aside for good, and costs no call
+        if (f.__class__ is RotationShim or f.__class__ is BackUp) and f.active is False:
+            self.follower = f.inner  # turned (backed up): it stands aside for good, and costs no call
         if self.turning:
             cmd.v, cmd.w = 0.0, turn_rate(wrap(self.heading - pose[2]), self.lim.w_max)
         elif self.docking:
@@ -204,9 +215,23 @@ class Supervisor:
             return False
         prof = profile(np.asarray(new, float), self.lim)
         self.follow(prof, time_scale)
+        self._back_up_if_hemmed(t, prof)
         self.docking = False
         self.replans.append((t, prof.xy_m.copy()))
         self.note(event("replanned", t, n=n, x_m=pose[0], y_m=pose[1], remaining_m=prof.s_m[-1]))
         self.stopping = False
         on_replan()
         return True
+
+    def _back_up_if_hemmed(self, t: float, prof) -> None:
+        # stopped a few centimetres short of a box, the body's corners would sweep it
+        # turning onto the new path: first back up what the turn lacks, if the room
+        # behind allows (the way the robot came)
+        room = self.room() if self.room is not None else None
+        if room is None or room[0] >= TURN_ROOM_M:
+            return
+        back_m = min(TURN_ROOM_M - room[0], BACKUP_MAX_M)
+        if room[1] < back_m + BACKUP_BEHIND_M:
+            return
+        self.follower = BackUp(self.follower, prof, back_m, BACKUP_MPS)
+        self.note(event("backing_up", t, room_m=room[0], distance_m=back_m))

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..config import Scenario
 from ..grid.cspace import ARIA_ROBOT_RADIUS_M, CSpace
+from ..robot import AMIGOBOT
 from ..nav.estimator import PoseEstimator
 from ..nav.events import event
 from ..nav.guard import SonarGuard
@@ -155,6 +156,13 @@ class Software:
         return cls(est, SlipMonitor(), guard, MoverWatch(sonar_mounts), YieldRule(lim.decel) if c.yield_to_movers else None,
                    ObstacleLayer(grid, sonar_mounts, decay, SEEN_MIN_ECHOES if sonars_at_once else SEEN_MIN_ECHOES_SEQUENTIAL))
 
+    def room(self) -> tuple[float, float] | None:
+        """The AmigoBot's room to turn in place and to back up [m] by the guard's last
+        readings (`SonarGuard.room_m`); None without the guard."""
+        if self.guard is None:
+            return None
+        return self.guard.room_m(AMIGOBOT.rear_m, AMIGOBOT.half_width_m, AMIGOBOT.circumradius_m)
+
 
 def _hits(hits: Collisions, walkers: Walkers | None) -> int:
     """Collisions so far: with walls, and with walkers while the robot moved."""
@@ -174,7 +182,8 @@ class LegSupervisors:
         # odometry drift does not leave it outside them in truth, which is what is judged.
         s = self.s
         sp = Supervisor(self.c, goal.xy_m, 0.5 * s.goal_tolerance, s.stop_speed, self.lim, self.replan, self.clearance,
-                        goal.heading_rad, 0.5 * math.radians(s.goal_heading_tolerance_deg), events, self.sw.obstacles, self.sw.movers)
+                        goal.heading_rad, 0.5 * math.radians(s.goal_heading_tolerance_deg), events, self.sw.obstacles, self.sw.movers,
+                        self.sw.room)
         sp.follow(self.first if path_m is None else profile(path_m, self.lim))
         return sp
 
@@ -224,7 +233,8 @@ def _sweep(t: float, dt_s: float, sonar: np.ndarray, sw: Software, sup: Supervis
     if w_cap < math.inf:
         v_cap = min(v_cap, DOUBT_V_MPS)
     if guard is not None:
-        ev = guard.judge(t, dt_s, v_cap, sup.cmd.crosstrack, sup.stopping, sup.follower.done, sw.movers.moved_recently(t))
+        # backing up (`BackUp`) the robot is not held up by what is ahead
+        ev = guard.judge(t, dt_s, v_cap, sup.cmd.crosstrack, sup.stopping, sup.follower.done, sw.movers.moved_recently(t) or sup.cmd.v < 0.0)
         if ev is not None:
             sup.stop(ev, by_guard=True)
     return v_cap, w_cap
