@@ -507,3 +507,51 @@ def test_the_search_costs_only_the_readings_there_are_as_a_reading_by_reading_su
                     want[c] += 0.1**2
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
     assert want[0] < want[1] < want[2]
+
+
+def cone_sweep(pose, cone, walls=ROOM, rmax=5.0):
+    """What the eight sonars read of ``walls`` across their cones ``cone`` [rad] (-1: nothing)."""
+    from gaplan_mj.nav.raycast import cone_cast
+
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    o = np.column_stack([x + c * MOUNTS[:, 0] - s * MOUNTS[:, 1], y + s * MOUNTS[:, 0] + c * MOUNTS[:, 1]])
+    r = cone_cast(lambda oo, aa: cast_rays(oo, aa, walls, rmax), o, th + MOUNTS[:, 2], cone)[0]
+    return np.where(np.isfinite(r), r, -1.0)
+
+
+@pytest.mark.parametrize("cone_deg, short_used", [(30.0, False), (0.0, True)])
+def test_heard_across_a_cone_a_reading_short_of_the_wall_is_not_used(cone_deg, short_used):
+    """Across a 30 deg beam an unmapped box anywhere in front of the wall answers first:
+    a reading shorter than the map's range by more than `SHORT_SIGMAS` of its own sigma
+    (the sonar's 0.02 m plus 1 % of the range here) is the beam model's "short" reading
+    and moves nothing, though the pose's doubt (5 cm, 0.03 rad) widens its gate enough to
+    pass it; as long a reading is a wall further off, and is used. One ray on the axis
+    (cone 0, MobileSim's) keeps the gate alone."""
+    from gaplan_mj.nav.localisation import SHORT_SIGMAS
+    from gaplan_mj.nav.raycast import cone_offsets
+
+    cone = cone_offsets(math.radians(cone_deg / 2.0))
+    truth = (1.2, 0.9, 0.3)
+    z0 = cone_sweep(truth, cone)
+    i = 3  # a front sonar, 2.66 m from the right-hand wall, met square on
+    sig = 0.02 + 0.01 * z0[i]
+    poses = {}
+    for name, dz in (("short", -(SHORT_SIGMAS + 0.5) * sig), ("long", (SHORT_SIGMAS + 0.5) * sig), ("none", None)):
+        ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M, cone_rad=cone, pose_sigma0=(0.05, 0.05, 0.03))
+        z = np.full(8, np.nan)
+        z[i] = z0[i] + (dz or 0.0) if dz is not None else np.nan
+        r, _, H, _ = ekf.expected()
+        assert r[i] == pytest.approx(z0[i])
+        if dz is not None:  # the gate alone passes it: 3.5 sigma of the innovation's spread
+            Sd = H[i] @ ekf.P[:3, :3] @ H[i] + sig**2
+            assert dz * dz < 3.5**2 * Sd
+        ekf.update(z)
+        poses[name] = np.array(ekf.pose)
+    moved = lambda k: float(np.abs(poses[k] - np.array(truth)).max())  # noqa: E731
+    assert moved("none") == 0.0
+    assert moved("long") > 0.003
+    if short_used:
+        assert moved("short") > 0.003
+    else:
+        assert moved("short") == 0.0

@@ -37,6 +37,9 @@ from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
 GATE_CHI2 = 3.5**2
+#: Heard across a cone, an echo shorter than the map's range by more than this many
+#: of its own sigmas (noise and edge spread) is the beam model's "short" reading.
+SHORT_SIGMAS = 3.0
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
 #: A sweep with fewer readings the map explains than this says nothing about being lost.
@@ -321,6 +324,10 @@ class SonarEKF(Relocalisation, Correction):
         Sd = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1) + R
         cand = ok.copy()
         ok &= nu * nu <= GATE_CHI2 * Sd
+        # across a cone an unmapped thing anywhere in the beam answers before the wall:
+        # a reading short of it is the beam model's "short" one, not the pose's error
+        short = cand & (nu < -SHORT_SIGMAS * np.sqrt(R)) if len(self.cone) > 1 else np.zeros(len(z), bool)
+        ok &= ~short
         if len(self.cone) > 1:
             self.explained_lead[ok] = (hit - (self.mu[2] + self.m[:, 2]))[ok]
         # echoes from nearer than any mapped wall (or where the map has none): something
@@ -341,7 +348,9 @@ class SonarEKF(Relocalisation, Correction):
         self.used += len(idx)
         self.rejected += n_expect - len(idx)
         # an echo well short of the wall is the beam model's "short" reading (`_keep`)
-        n_expect, n_pass = self._keep(z, fired, cand, ok, near & ~ok & (z < rf - OCCLUDED_M) & (z < OCCLUDED_SHARE * rf))
+        # (heard across a cone, a short one says nothing of being lost either: the
+        # pose can be right to a centimetre while a box in the hall answers two sonars)
+        n_expect, n_pass = self._keep(z, fired, cand & ~short, ok, near & ~ok & (z < rf - OCCLUDED_M) & (z < OCCLUDED_SHARE * rf))
         if n_expect < JUDGE_MIN_READINGS:
             # in the open, one or two echoes cannot say the filter is lost (nor that it
             # is not): dead reckoning holds, and what passes its gate is used
