@@ -45,7 +45,30 @@ class Follower(Protocol):
     time_scale: float
 
 
-class RotationShim:
+class _Before:
+    """A behaviour run before ``inner`` follows (``active`` until it hands over for
+    good): the rest of the `Follower` interface is the inner follower's."""
+
+    inner: Follower
+    active: bool | None
+
+    @property
+    def done(self) -> bool:
+        return self.active is False and self.inner.done
+
+    def reference_xy(self) -> tuple[float, float]:
+        return self.inner.reference_xy()
+
+    @property
+    def time_scale(self) -> float:
+        return self.inner.time_scale
+
+    @time_scale.setter
+    def time_scale(self, value: float) -> None:
+        self.inner.time_scale = value
+
+
+class RotationShim(_Before):
     """Turn in place toward the path ``SHIM_AHEAD_M`` ahead while it is more than
     `SHIM_ENTER_RAD` off the heading, until within `SHIM_EXIT_RAD`; then ``inner``
     follows, for good. While turning the inner follower is not asked, so its ghost
@@ -76,23 +99,8 @@ class RotationShim:
         w = max(-self.w_max, min(self.w_max, SHIM_GAIN * e))
         return Command(0.0, w, ct, wrap(h - th), s_r, 0.0)
 
-    @property
-    def done(self) -> bool:
-        return self.active is False and self.inner.done
 
-    def reference_xy(self) -> tuple[float, float]:
-        return self.inner.reference_xy()
-
-    @property
-    def time_scale(self) -> float:
-        return self.inner.time_scale
-
-    @time_scale.setter
-    def time_scale(self, value: float) -> None:
-        self.inner.time_scale = value
-
-
-class BackUp:
+class BackUp(_Before):
     """Back straight up by ``distance_m`` [m] (by the estimate) at ``speed_mps``, then
     hand over to ``inner`` for good: the room a turn in place needs, where the guard
     stopped the robot a few centimetres short of a box its corners would sweep."""
@@ -114,21 +122,6 @@ class BackUp:
             return self.inner.command(pose, dt_s)
         s_r, ct, h, _ = self.tracker.locate(x, y)
         return Command(-self.speed, 0.0, ct, wrap(h - th), s_r, 0.0)
-
-    @property
-    def done(self) -> bool:
-        return self.active is False and self.inner.done
-
-    def reference_xy(self) -> tuple[float, float]:
-        return self.inner.reference_xy()
-
-    @property
-    def time_scale(self) -> float:
-        return self.inner.time_scale
-
-    @time_scale.setter
-    def time_scale(self, value: float) -> None:
-        self.inner.time_scale = value
 
 
 class RegulatedPurePursuit:
