@@ -37,9 +37,9 @@ from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
 GATE_CHI2 = 3.5**2
-#: Heard across a cone, an echo shorter than the map's range by more than this many
-#: of its own sigmas (noise and edge spread) is the beam model's "short" reading.
-SHORT_SIGMAS = 3.0
+#: Heard across a cone, an echo short of the map's range by more than this many of its
+#: own sigmas (noise, edge spread) is the beam model's "short" reading (2, not 3: README).
+SHORT_SIGMAS = 2.0
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
 #: A sweep with fewer readings the map explains than this says nothing about being lost.
