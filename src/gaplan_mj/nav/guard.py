@@ -96,15 +96,16 @@ class SonarGuard:
         self._off_s = 0.0
         # the near echoes' arcs, world frame: per reading, its time [s] and (7, 2) [m]
         self._mem: deque[tuple[float, np.ndarray]] = deque()
-        self._arc_o = {i: np.array([(mx, my) for mx, my, _, _ in rays]) for i, rays in self.arcs}
-        self._arc_u = {i: np.array([(c, s_) for _, _, c, s_ in rays]) for i, rays in self.arcs}
-        # every sonar's arc (for the room around the body), and the last readings
+        # every sonar's arc, robot frame (the guard sonars' for the memory, all of them
+        # for the room around the body), and the last readings and leads `cap` used
         m = self._mounts
         a = m[:, 2:3] + np.linspace(-SONAR_HALF_CONE_RAD, SONAR_HALF_CONE_RAD, 7)[None, :]
         self._all_o = np.broadcast_to(m[:, None, :2], a.shape + (2,))
         self._all_u = np.stack([np.cos(a), np.sin(a)], axis=-1)
+        self._arc_o = {i: self._all_o[i] for i, _ in self.arcs}
+        self._arc_u = {i: self._all_u[i] for i, _ in self.arcs}
         self._z = np.full(len(m), -1.0)
-        self._z_lead = np.full(len(m), np.nan)
+        self._z_lead: np.ndarray | None = None
 
     def cap(self, sonar_m, v_mps: float, t_s: float | None = None, pose=None, unmapped=None, leads_rad=None) -> float:
         """The highest speed [m/s] from which the robot stops short of the echo ahead.
@@ -130,8 +131,7 @@ class SonarGuard:
                 self._remember(t_s, np.where(keep, z, np.nan), pose)
             z = np.where(self._held > 0.0, np.maximum(self._held - abs(v_mps) * age, 0.01), self._held)
         self.ahead_m = guard_gap(z, self.arcs, self._mounts, lead)
-        self._z = z
-        self._z_lead = np.full(len(z), np.nan) if lead is None else lead.copy()
+        self._z, self._z_lead = z, lead  # kept, not copied: read only until the next sweep
         if self._mem and pose is not None:
             self.ahead_m = min(self.ahead_m, self._remembered_gap(pose))
         gap = self.ahead_m - GUARD_BUFFER_M - abs(v_mps) * GUARD_LATENCY_S
@@ -147,7 +147,7 @@ class SonarGuard:
         the filter explains lies where its wall was met alone, as for `cap`."""
         z = self._z
         p = self._all_o + self._all_u * np.where(z > 0.0, z, np.nan)[:, None, None]
-        known = np.flatnonzero(np.isfinite(self._z_lead) & (z > 0.0))
+        known = np.zeros(0, int) if self._z_lead is None else np.flatnonzero(np.isfinite(self._z_lead) & (z > 0.0))
         if len(known):  # the lead's ray, its point repeated across the arc
             a = self._mounts[known, 2] + self._z_lead[known]
             p[known] = (self._mounts[known, :2] + np.column_stack([np.cos(a), np.sin(a)]) * z[known, None])[:, None, :]
