@@ -169,3 +169,32 @@ def test_time_objective_drives_faster_than_the_shortest_path():
     # README: s2's minimum time 20.5 s for the shortest path, 17.5 s with objective: time
     assert T.min_time_s <= 0.9 * L.min_time_s
     assert T.length_m >= L.length_m
+
+
+def test_lattice_window_is_the_ellipse_and_searches_as_the_whole_map():
+    """The routing lattice searched only in the ellipse of paths up to a length gives
+    the whole lattice's routes (same nodes, same order, same via picks); a window too
+    small for the route grows until it holds it."""
+    from gaplan_mj.planner import routing, seeding
+
+    # a 12 x 8 m room, a wall 3.2 m high at x = 3 m: the route climbs over it
+    rows = ["." * 120] * 80
+    rows = [r[:30] + "#" + r[31:] if i >= 48 else r for i, r in enumerate(rows)]
+    pb, scn = inline_problem(rows, [1.0, 1.0], [5.0, 1.0])
+    cs, sp = pb.cspace, 0.1
+    win = routing.ellipse_window(cs, sp, [1.0, 1.0], [5.0, 1.0], 5.0)
+    i0, i1, j0, j1 = win.box
+    # by hand: foci 4 m apart, sum 5 m -> semi-axes 2.5 and 1.5 m round (3, 1); nodes at 0.05 + 0.1 k
+    assert (j0, j1) == (4, 56) and (i0, i1) == (0, 26)
+    x = 0.05 + 0.1 * np.arange(j0, j1)
+    y = 0.05 + 0.1 * np.arange(i0, i1)
+    X, Y = np.meshgrid(x, y)
+    assert np.array_equal(win.inside, np.hypot(X - 1, Y - 1) + np.hypot(X - 5, Y - 1) <= 5.0)
+    assert routing.ellipse_window(cs, sp, [1.0, 1.0], [5.0, 1.0], 30.0) is None  # the whole map then
+    whole = seeding._lattice_paths(pb, sp, pb.radius_m, np.random.default_rng(3), 5, 1.3)
+    # first window 4.5 m: the route over the wall, about 2 x sqrt(2^2 + 2.4^2) = 6.2 m,
+    # is longer than 4.5 / 1.3, so the window grows to 1.3 x the route (still not the map)
+    small = seeding._lattice_paths(pb, sp, pb.radius_m, np.random.default_rng(3), 5, 1.3, 4.5)
+    assert 6.2 < whole[2] < 7.5 and small[2] == whole[2]
+    assert [whole[0].xy_m[p].tolist() for p in whole[1]] == [small[0].xy_m[p].tolist() for p in small[1]]
+    assert small[0].xy_m.shape[0] < 0.6 * whole[0].xy_m.shape[0]

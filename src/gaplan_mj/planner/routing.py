@@ -7,6 +7,7 @@ search in C; the lattice is built with array shifts, no Python loop over cells.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,38 +63,87 @@ def segment_free(cs: CSpace, a, b, clearance_m: float, step_m: float | None = No
     return bool(cs.clear_of(pts, clearance_m).all())
 
 
-def _lattice_geometry(cs: CSpace, spacing_m: float):
-    """Node positions of a lattice over the map, and (dense C-space only) the clearance
-    at every node and every edge midpoint, so that lattices at several clearances share
-    one set of queries. Cached on the C-space per spacing."""
-    cache = cs.__dict__.setdefault("_lattice_cache", {})
-    key = round(spacing_m, 9)
-    if key in cache:
-        return cache[key]
+def _lattice_geometry(cs: CSpace, spacing_m: float, box: tuple[int, int, int, int] | None = None):
+    """Node positions of a lattice over the map, or over the index window ``box`` =
+    ``(i0, i1, j0, j1)`` (rows, columns, half-open) of it, and (dense C-space only) the
+    clearance at every node and every edge midpoint, so that lattices at several
+    clearances share one set of queries. Cached on the C-space per spacing; a window
+    inside a cached one is sliced from it."""
     g = cs.grid
     lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
     nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
     ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
-    jj, ii = np.meshgrid(np.arange(nx), np.arange(ny))
+    i0, i1, j0, j1 = box if box is not None else (0, ny, 0, nx)
+    cache = cs.__dict__.setdefault("_lattice_cache", {}).setdefault(round(spacing_m, 9), [])
+    for (c0, c1, d0, d1), (xy, clr, mids) in cache:
+        if c0 <= i0 and i1 <= c1 and d0 <= j0 and j1 <= d1:
+            w = d1 - d0
+            rows, cols = slice(i0 - c0, i1 - c0), slice(j0 - d0, j1 - d0)
+            xy = xy.reshape(c1 - c0, w, 2)[rows, cols].reshape(-1, 2)
+            if clr is not None:
+                clr, mids = clr[rows, cols], {k: m[rows, cols] for k, m in mids.items()}
+            return lo + np.array([j0, i0]) * spacing_m, j1 - j0, i1 - i0, xy, clr, mids
+    h, w = i1 - i0, j1 - j0
+    jj, ii = np.meshgrid(np.arange(j0, j1), np.arange(i0, i1))
     xy = lo + np.column_stack([jj.ravel(), ii.ravel()]) * spacing_m
     clr = mids = None
     if cs.representation == "dense":
-        clr = cs.clearance(xy).reshape(ny, nx)
+        clr = cs.clearance(xy).reshape(h, w)
         # the edge from node (i, j) towards (i + dy, j + dx) has its midpoint half a step
         # along; indexed by its source node, like the masks in `build_lattice`
-        mids = {(dy, dx): cs.clearance(xy + 0.5 * spacing_m * np.array([dx, dy])).reshape(ny, nx) for dy, dx in _NEIGHBOURS}
-    cache[key] = (lo, nx, ny, xy, clr, mids)
-    return cache[key]
+        mids = {(dy, dx): cs.clearance(xy + 0.5 * spacing_m * np.array([dx, dy])).reshape(h, w) for dy, dx in _NEIGHBOURS}
+    cache.append(((i0, i1, j0, j1), (xy, clr, mids)))
+    return lo + np.array([j0, i0]) * spacing_m, w, h, xy, clr, mids
 
 
-def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float) -> Lattice:
+@dataclass(frozen=True)
+class Window:
+    """The lattice nodes that a path from ``a`` to ``b`` no longer than ``sum_m`` can
+    use: those of the ellipse ``|x - a| + |x - b| <= sum_m``. ``box`` is the ellipse's
+    bounding window ``(i0, i1, j0, j1)`` in lattice indices, ``inside`` ``(i1 - i0,
+    j1 - j0)`` bool its nodes in the ellipse."""
+
+    sum_m: float
+    box: tuple[int, int, int, int]
+    inside: np.ndarray
+
+
+def ellipse_window(cs: CSpace, spacing_m: float, a_xy_m, b_xy_m, sum_m: float) -> Window | None:
+    """The `Window` of paths from ``a_xy_m`` to ``b_xy_m`` of at most ``sum_m`` [m], or
+    None where the ellipse's box leaves out less than a quarter of the map's lattice
+    (the whole lattice then costs about as much)."""
+    g = cs.grid
+    a, b = np.asarray(a_xy_m, float), np.asarray(b_xy_m, float)
+    lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
+    nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
+    ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
+    c, half = 0.5 * (a + b), 0.5 * float(np.linalg.norm(b - a))
+    big = 0.5 * sum_m
+    small = math.sqrt(max(big * big - half * half, 0.0))
+    phi = math.atan2(b[1] - a[1], b[0] - a[0]) if half > 0 else 0.0
+    ex = math.hypot(big * math.cos(phi), small * math.sin(phi))
+    ey = math.hypot(big * math.sin(phi), small * math.cos(phi))
+    j0, j1 = (int(v) for v in np.clip([np.floor((c[0] - ex - lo[0]) / spacing_m), np.ceil((c[0] + ex - lo[0]) / spacing_m) + 1], 0, nx))
+    i0, i1 = (int(v) for v in np.clip([np.floor((c[1] - ey - lo[1]) / spacing_m), np.ceil((c[1] + ey - lo[1]) / spacing_m) + 1], 0, ny))
+    if (i1 - i0) * (j1 - j0) > 0.75 * nx * ny or i1 <= i0 or j1 <= j0:
+        return None
+    jj, ii = np.meshgrid(np.arange(j0, j1), np.arange(i0, i1))
+    x, y = lo[0] + jj * spacing_m, lo[1] + ii * spacing_m
+    inside = np.hypot(x - a[0], y - a[1]) + np.hypot(x - b[0], y - b[1]) <= sum_m
+    return Window(float(sum_m), (i0, i1, j0, j1), inside)
+
+
+def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float, window: Window | None = None) -> Lattice:
     """Nodes where ``clearance >= clearance_m``; an edge also needs its midpoint free and,
-    on a diagonal, both side nodes (no corner cutting)."""
-    lo, nx, ny, xy, clr, mids = _lattice_geometry(cs, spacing_m)
+    on a diagonal, both side nodes (no corner cutting). With a ``window``, only its
+    nodes: their ids keep the whole lattice's order."""
+    lo, nx, ny, xy, clr, mids = _lattice_geometry(cs, spacing_m, None if window is None else window.box)
     if clr is not None:
         free = clr >= clearance_m - EPS_M
     else:
         free = cs.clear_of(xy, clearance_m).reshape(ny, nx)
+    if window is not None:
+        free = free & window.inside
     ids = -np.ones((ny, nx), np.int64)
     ids[free] = np.arange(int(free.sum()))
     pad = np.pad(ids, 1, constant_values=-1)

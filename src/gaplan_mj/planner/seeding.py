@@ -85,27 +85,65 @@ class Routes:
     shortest: np.ndarray
 
 
-def _lattice_paths(problem, sp, clr, rng, n_via, slack):
-    """Node paths on one lattice: the shortest, and via-node detours. None if the
-    lattice does not join start and goal."""
-    cs, r = problem.cspace, problem.radius_m
-    lat = routing.build_lattice(cs, sp, clr)
+#: The first window a lattice search looks in: paths up to this many times the straight
+#: line from start to goal, plus `WINDOW_EXTRA_M` (an office's doors and corridors add
+#: 10-40 %); a longer route widens it (`_lattice_paths`).
+WINDOW_FACTOR = 1.5
+WINDOW_EXTRA_M = 2.0
+
+
+def _windowed_lattice(problem, sp, clr, limit_m):
+    """Whether the window is the whole map, and the lattice at clearance ``clr`` over the
+    nodes of paths up to ``limit_m`` long (the whole map for inf) with its start and
+    goal nodes, and the distances and predecessors from the start; or None where it
+    has no node for either."""
+    cs = problem.cspace
+    # the ring search for the start and goal nodes (`Lattice.nearest_free`, 3 rings)
+    # reaches 3 sqrt(2) spacings from them: the ellipse leaves room for both
+    pad = 2.0 * 4.5 * sp
+    win = None if not math.isfinite(limit_m) else routing.ellipse_window(cs, sp, problem.start_xy_m, problem.goal_xy_m, limit_m + pad)
+    lat = routing.build_lattice(cs, sp, clr, win)
     if lat.xy_m.shape[0] == 0:
-        return None
-    a = lat.nearest_free(problem.start_xy_m, cs, r)
-    b = lat.nearest_free(problem.goal_xy_m, cs, r)
+        return win is None, None
+    a = lat.nearest_free(problem.start_xy_m, cs, problem.radius_m)
+    b = lat.nearest_free(problem.goal_xy_m, cs, problem.radius_m)
     if a is None or b is None:
-        return None
-    d, pred = routing.shortest_from(lat, [a, b])
-    total = float(d[0, b])
+        return win is None, None
+    d, pred = routing.shortest_from(lat, [a])
+    return win is None, (lat, a, b, d, pred)
+
+
+def _lattice_paths(problem, sp, clr, rng, n_via, slack, limit_m=math.inf):
+    """Node paths on one lattice: the shortest, and via-node detours. None if the
+    lattice does not join start and goal.
+
+    Only the nodes of paths up to ``limit_m`` long are searched, at first: every node of
+    a path no longer than that lies in the ellipse whose foci are start and goal. The
+    answer is exact once ``slack`` times the shortest route is within the window (the
+    via nodes are those of routes up to that long); otherwise the window grows to it,
+    or, where nothing joins them in it, doubles, up to the whole map."""
+    while True:
+        whole, found = _windowed_lattice(problem, sp, clr, limit_m)
+        if found is not None:
+            lat, a, b, d0, pred0 = found
+            total = float(d0[0, b])
+            if whole or slack * total <= limit_m:
+                break
+            if math.isfinite(total):
+                limit_m = slack * total
+                continue
+        if whole:
+            return None
+        limit_m = 2.0 * limit_m
     if not np.isfinite(total):
         return None
-    paths = [routing.walk(pred[0], a, b)]
-    cand = np.flatnonzero(d[0] + d[1] <= slack * total)
+    d1, pred1 = routing.shortest_from(lat, [b])
+    paths = [routing.walk(pred0[0], a, b)]
+    cand = np.flatnonzero(d0[0] + d1[0] <= slack * total)
     if cand.size and n_via:
         for v in rng.choice(cand, size=min(n_via, cand.size), replace=False):
-            p1 = routing.walk(pred[0], a, int(v))
-            p2 = routing.walk(pred[1], b, int(v))[::-1]
+            p1 = routing.walk(pred0[0], a, int(v))
+            p2 = routing.walk(pred1[0], b, int(v))[::-1]
             if p1 and p2:
                 paths.append(p1 + p2[1:])
     return lat, paths, total, clr
@@ -126,8 +164,9 @@ def find_routes(problem: PlanningProblem, rng: np.random.Generator, n_via: int =
     # About half a radius between lattice nodes on fine maps; the cells themselves on coarse ones.
     spacing = h * max(1, int(np.floor(0.5 * r / h)))
     plain = None
+    first = WINDOW_FACTOR * float(np.linalg.norm(problem.goal_xy_m - problem.start_xy_m)) + WINDOW_EXTRA_M
     for sp in dict.fromkeys([spacing, h]):
-        plain = _lattice_paths(problem, sp, r, rng, n_via, slack)
+        plain = _lattice_paths(problem, sp, r, rng, n_via, slack, first)
         if plain is not None:
             spacing = sp
             break
@@ -135,7 +174,8 @@ def find_routes(problem: PlanningProblem, rng: np.random.Generator, n_via: int =
         return None
     chosen, extra_m = plain, 0.0
     for extra in (0.5 * r, 0.2 * r):
-        wide = _lattice_paths(problem, spacing, r + extra, rng, n_via, slack)
+        # a wider route is taken only if within 3 % of the plain one's length
+        wide = _lattice_paths(problem, spacing, r + extra, rng, n_via, slack, slack * 1.03 * plain[2])
         if wide is not None and wide[2] <= 1.03 * plain[2]:
             chosen, extra_m = wide, extra
             break
