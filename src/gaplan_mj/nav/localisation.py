@@ -33,7 +33,7 @@ import numpy as np
 
 from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cone_cast, cone_plane_ranges
 from .correction import AMBIGUOUS_STEPS, Correction
-from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation
+from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation, Sweep
 
 #: A chi-square gate at 1 degree of freedom: 3.5 sigma.
 GATE_CHI2 = 3.5**2
@@ -199,12 +199,13 @@ class SonarEKF(Relocalisation, Correction):
         """Predicted ranges ``(8,)``, faces, and the ``(8, 3)`` Jacobian on the pose."""
         return self._expected(mu, sides=False)[:4]
 
-    def _expected(self, mu: np.ndarray | None, sides: bool, turned=None):
+    def _expected(self, mu: np.ndarray | None, sides: bool, turned=None, only: np.ndarray | None = None):
         """`expected`, and with ``sides`` the ``(2, 8)`` ranges of rays `EDGE_RAD` to
         either side (for `edge_spread`), cast in the same call; with ``turned`` ``(idx,
         wide_rad)`` also the ``(2 * len(AMBIGUOUS_STEPS), k)`` ranges of the sonars
         ``idx`` turned by -+ each step of wide (for `_ambiguous`), else None; last, the
-        ``(8,)`` headings [rad] of the rays across each cone that gave its range."""
+        ``(8,)`` headings [rad] of the rays across each cone that gave its range. With
+        ``sides``, ``only`` (indices) casts just those sonars."""
         x, y, th = (self.mu if mu is None else mu)[:3]
         c, s = math.cos(th), math.sin(th)
         mx, my, ma = self.m[:, 0], self.m[:, 1], self.m[:, 2]
@@ -213,16 +214,20 @@ class SonarEKF(Relocalisation, Correction):
         origins = np.column_stack([px, py])
         side = turned_r = None
         if sides:
-            n = len(phi)
-            rays_o, rays_a = [origins, origins, origins], [phi, phi - EDGE_RAD, phi + EDGE_RAD]
+            # only the sonars ``only`` are cast (those that fired, one at a time); the
+            # others read as if no wall were in range
+            n, on = len(phi), np.arange(len(phi)) if only is None else only
+            k, o_on, p_on = len(on), origins[on], phi[on]
+            rays_o, rays_a = [o_on, o_on, o_on], [p_on, p_on - EDGE_RAD, p_on + EDGE_RAD]
             if turned is not None and len(turned[0]):
                 ti, wide = turned
                 for f in AMBIGUOUS_STEPS:
                     rays_o += [origins[ti], origins[ti]]
                     rays_a += [phi[ti] - f * wide, phi[ti] + f * wide]
             r3, f3, p3 = self._cast(np.vstack(rays_o), np.concatenate(rays_a), x, y)
-            r, face, side, hit = r3[:n], f3[:n], r3[n : 3 * n].reshape(2, n), p3[:n]
-            turned_r = r3[3 * n :].reshape(2 * len(AMBIGUOUS_STEPS), -1)
+            r, face, side, hit = np.full(n, np.inf), np.full(n, -1, f3.dtype), np.full((2, n), np.inf), phi.copy()
+            r[on], face[on], side[:, on], hit[on] = r3[:k], f3[:k], r3[k : 3 * k].reshape(2, k), p3[:k]
+            turned_r = r3[3 * k :].reshape(2 * len(AMBIGUOUS_STEPS), -1)
         else:
             r, face, hit = self._cast(origins, phi, x, y)
         # the ray across the cone that met the nearest wall: the range is its
@@ -271,16 +276,6 @@ class SonarEKF(Relocalisation, Correction):
         # a hit on the same plane reads it to rounding; anything over 5 mm is another face
         return np.where(jump > FACE_TOL_M, jump, 0.0)
 
-    def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
-        """First hits ``(range, face)`` of many rays from near the estimate: through the
-        wall index on a big map (each ray against its own buckets' boxes), else against
-        ``boxes_near`` (`_boxes_near` of the estimate). The same values either way. Each
-        ray is a sonar's axis: the nearest hit across its cone."""
-        if self._index is not None:
-            index, rmax = self._index, self.rmax
-            return cone_cast(lambda o, a: index.cast_each(o, a, rmax), origins_xy_m, angles_rad, self.cone)[:2]
-        return cone_cast(lambda o, a: cast_rays(o, a, boxes_near, self.rmax), origins_xy_m, angles_rad, self.cone)[:2]
-
     def _boxes_near(self, x: float, y: float) -> np.ndarray:
         # only walls within sonar range (plus a metre of travel) can be hit: refilter the
         # map's rectangles when the robot has moved half a metre
@@ -303,7 +298,8 @@ class SonarEKF(Relocalisation, Correction):
             return 0
         wide = self.ambiguity_rad()
         echo_idx = np.flatnonzero(z > 0.0) if wide > 0.0 else np.zeros(0, int)
-        r, face, Hp, inc, side, turned, hit = self._expected(None, sides=True, turned=(echo_idx, wide))
+        only = None if fired.all() else np.flatnonzero(fired)
+        r, face, Hp, inc, side, turned, hit = self._expected(None, sides=True, turned=(echo_idx, wide), only=only)
         seen = np.isfinite(r)
         ok = (z > 0.0) & seen & (r > 0.0) & (inc < self.n.max_incidence_rad)
         if wide > 0.0 and ok.any():  # what another face within the heading's doubt explains says nothing
@@ -389,7 +385,7 @@ class SonarEKF(Relocalisation, Correction):
         the wall (a person, a box), which says nothing of the pose: not expected while
         `JUDGE_MIN_READINGS` others pass (a kidnapped robot's few pass). "Well short" is
         beyond a pose error still corrected: sliding on ice reads walls a dm nearer."""
-        self._sweeps.append((self.pose, z.copy()))
+        self._sweeps.append(Sweep(self.pose, z.copy()))
         self._trim_sweeps()
         occ = np.zeros(len(z), bool) if occluded is None else occluded
         self._judged.extend(zip(cand[fired].tolist(), passed[fired].tolist(), occ[fired].tolist()))

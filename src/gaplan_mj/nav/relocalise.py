@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from .raycast import cast_rays, cone_cast
+
 
 #: Relocalisation moves the pose only on at least this many echoes in its sweeps.
 RELOC_MIN_RAYS = 12
@@ -28,6 +30,25 @@ RELOC_GOOD_SIGMAS = 1.5
 #: "short" reading; `SonarEKF._keep`, and the check at rest of a filter that was lost).
 OCCLUDED_M = 0.5
 OCCLUDED_SHARE = 0.5
+
+
+class Sweep(tuple):
+    """One stored tick ``(pose, z)`` (it unpacks as that pair) with its count of readings,
+    ``n``: the trimming runs every tick over some 40 of them, and counting each again
+    was a numpy call apiece."""
+
+    def __new__(cls, pose, z: np.ndarray):
+        self = super().__new__(cls, (pose, z))
+        self.n = int(np.isfinite(z).sum())
+        return self
+
+    def __getnewargs__(self):  # copy and pickle make it as it was made
+        return tuple(self)
+
+
+def _readings(sweep) -> int:
+    # a plain (pose, z) pair too: tests store their own
+    return sweep.n if isinstance(sweep, Sweep) else int(np.isfinite(sweep[1]).sum())
 
 
 class Relocalisation:
@@ -83,17 +104,27 @@ class Relocalisation:
             cost[a:a + 256] = (res * use).sum(axis=1)
         return cost
 
+    def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
+        """First hits ``(range, face)`` of many rays from near the estimate: through the
+        wall index on a big map (each ray against its own buckets' boxes), else against
+        ``boxes_near`` (`_boxes_near` of the estimate). The same values either way. Each
+        ray is a sonar's axis: the nearest hit across its cone."""
+        if self._index is not None:
+            index, rmax = self._index, self.rmax
+            return cone_cast(lambda o, a: index.cast_each(o, a, rmax), origins_xy_m, angles_rad, self.cone)[:2]
+        return cone_cast(lambda o, a: cast_rays(o, a, boxes_near, self.rmax), origins_xy_m, angles_rad, self.cone)[:2]
+
     def _trim_sweeps(self) -> None:
         """Keep the stored sweeps that hold the last `RELOC_SWEEPS` sweeps' worth of
         readings (5 sweeps when all sonars fire at once; 40 ticks of one at a time)."""
         need, have, k = RELOC_SWEEPS * len(self.m), 0, len(self._sweeps)
         while k > 0 and have < need:
             k -= 1
-            have += int(np.isfinite(self._sweeps[k][1]).sum())
+            have += _readings(self._sweeps[k])
         del self._sweeps[:k]
 
     def _readings_stored(self) -> int:
-        return sum(int(np.isfinite(z).sum()) for _, z in self._sweeps)
+        return sum(_readings(sw) for sw in self._sweeps)
 
     def trusted(self) -> np.ndarray:
         """``(8,)`` the sonars relocalisation matches: all but the distrusted ones (which
@@ -109,7 +140,7 @@ class Relocalisation:
         need, have, k = n * len(self.m), 0, len(self._sweeps)
         while k > 0 and have < need:
             k -= 1
-            have += int(np.isfinite(self._sweeps[k][1]).sum())
+            have += _readings(self._sweeps[k])
         if have < need:
             return False
         p = np.array([q for q, _ in self._sweeps[k:]])
