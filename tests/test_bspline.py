@@ -73,3 +73,34 @@ def test_span_blocks_placed_by_their_local_knots_are_the_whole_basis():
             us.append(u if j == len(per) - 1 else u[:-1])
         ref = BSpline.design_matrix(np.concatenate(us), t, kk).toarray()
         np.testing.assert_allclose(bspline.span_basis(n_ctrl, k, per), ref, atol=1e-13)
+
+
+def test_basis_caches_are_bounded_by_bytes():
+    """The basis caches keep at most their byte budget, least recently used out first,
+    and hand back a value bigger than the budget without keeping it; what they return
+    is what the function computes."""
+    from gaplan_mj.planner.bspline import bytes_lru
+
+    calls = []
+
+    @bytes_lru(10, max_bytes=2400)
+    def full(key, n=100):
+        calls.append(key)
+        return np.full(n, float(key))  # 8 n bytes
+
+    for key in (1, 2, 3):  # 800 bytes apiece: the three fit
+        full(key)
+    assert full.cache_info() == (3, 2400)
+    full(1)  # used again: now the newest, so 2 is the least recently used
+    full(4, 50)  # 400 more bytes: 2 goes
+    assert full.cache_info() == (3, 2000)
+    n = len(calls)
+    assert (full(1)[0], full(3)[0], full(4, 50)[0]) == (1.0, 3.0, 4.0)
+    assert len(calls) == n  # 1, 3 and 4 still cached
+    assert full(2)[0] == 2.0 and calls[-1] == 2  # evicted: computed again
+    big = full(5, 1000)  # 8000 bytes: over the budget, returned but not kept
+    assert big.shape == (1000,) and big[0] == 5.0 and full.cache_info()[1] <= 2400
+    full(5, 1000)
+    assert calls.count(5) == 2
+    full.cache_clear()
+    assert full.cache_info() == (0, 0)

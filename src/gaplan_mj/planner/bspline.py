@@ -10,9 +10,61 @@ cached per sample count, so decoding ``(n_pop, n_ctrl, 2)`` control points is
 
 from __future__ import annotations
 
+import functools
+from collections import OrderedDict
 from functools import lru_cache
 
 import numpy as np
+
+#: What each basis cache below may hold [bytes]: on a 4000² map a 400-control-point
+#: spline's matrices are megabytes apiece, and unbounded counts of them held 600 MB
+#: after planning (small maps never reach it: every entry there is kilobytes).
+BASIS_CACHE_BYTES = 48 * 2**20
+
+
+def _nbytes(value) -> int:
+    """Bytes held by a cached value: arrays, scipy CSR matrices, tuples of them."""
+    if isinstance(value, tuple):
+        return sum(_nbytes(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return value.nbytes
+    parts = [getattr(value, a, None) for a in ("data", "indices", "indptr")]
+    return sum(p.nbytes for p in parts if isinstance(p, np.ndarray))
+
+
+def bytes_lru(max_entries: int, max_bytes: int = BASIS_CACHE_BYTES):
+    """`functools.lru_cache` for pure functions of hashable arguments, bounded by
+    ``max_entries`` and by ``max_bytes`` of cached values (a value bigger than that is
+    returned, not kept). ``cache_clear()`` and ``cache_info() -> (entries, bytes)`` as
+    on lru_cache."""
+    def deco(fn):
+        cache: OrderedDict = OrderedDict()
+        held = [0]
+
+        @functools.wraps(fn)
+        def cached(*args):
+            hit = cache.get(args)
+            if hit is not None:
+                cache.move_to_end(args)
+                return hit[0]
+            value = fn(*args)
+            n = _nbytes(value)
+            if n > max_bytes:
+                return value
+            cache[args] = (value, n)
+            held[0] += n
+            while len(cache) > max_entries or held[0] > max_bytes:
+                held[0] -= cache.popitem(last=False)[1][1]
+            return value
+
+        def cache_clear() -> None:
+            cache.clear()
+            held[0] = 0
+
+        cached.cache_clear = cache_clear
+        cached.cache_info = lambda: (len(cache), held[0])
+        return cached
+    return deco
 
 
 def _nonzero_basis(u: np.ndarray, t: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, int]:
@@ -84,7 +136,7 @@ def greville(n_ctrl: int, degree: int) -> np.ndarray:
     return np.array([t[i + 1 : i + k + 1].mean() for i in range(n_ctrl)])
 
 
-@lru_cache(maxsize=128)
+@bytes_lru(128)
 def basis_matrix(n_ctrl: int, degree: int, n_samples: int) -> np.ndarray:
     """``(n_samples, n_ctrl)`` basis at uniformly spaced parameters in [0, 1]; each row sums to 1."""
     k = effective_degree(n_ctrl, degree)
@@ -128,7 +180,7 @@ def span_speeds(ctrl: np.ndarray, degree: int) -> np.ndarray:
     return win.max(axis=2)
 
 
-@lru_cache(maxsize=4096)
+@bytes_lru(4096)
 def _local_block(local_knots: tuple[float, ...], degree: int, n: int, last: bool) -> np.ndarray:
     """``(n or n + 1, degree + 1)`` values of the ``degree + 1`` basis functions alive on
     one knot span, at ``n`` even parameters across it (and its end with ``last``). B-spline
@@ -189,7 +241,7 @@ def span_basis(n_ctrl: int, degree: int, per_span: tuple[int, ...]) -> np.ndarra
 
 
 # Bounded: a few generations' worth of reuse is all the hit rate there is.
-@lru_cache(maxsize=48)
+@bytes_lru(48)
 def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
     """`span_basis_csr` and its row differences as float32 CSR, cached (the GA's hot
     path): ``diff(B @ C) == diff(B) @ C``, so step vectors come from a product, not a pass."""
@@ -216,7 +268,7 @@ def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
     return B, dB
 
 
-@lru_cache(maxsize=48)
+@bytes_lru(48)
 def span_basis64(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
     """`span_basis_csr` in float64, cached: what curvature is read from (the time
     objective), where float32 samples would be noise."""

@@ -144,7 +144,9 @@ def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float, window: Wind
         free = cs.clear_of(xy, clearance_m).reshape(ny, nx)
     if window is not None:
         free = free & window.inside
-    ids = -np.ones((ny, nx), np.int64)
+    # int32 ids: the edge lists of a 4000² map's lattice are half the size (scipy keeps
+    # int32 indices in the graph either way)
+    ids = -np.ones((ny, nx), np.int32 if nx * ny < 2**31 else np.int64)
     ids[free] = np.arange(int(free.sum()))
     pad = np.pad(ids, 1, constant_values=-1)
     node_xy = xy[free.ravel()]
