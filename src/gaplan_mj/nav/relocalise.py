@@ -53,8 +53,9 @@ def _readings(sweep) -> int:
 
 class Relocalisation:
     """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
-    ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``, ``_boxes_near`` and
-    ``cast_many``."""
+    ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``
+    (`Sweep` ticks), ``_boxes_near``, ``cone`` (the beam's ray offsets) and ``_index``
+    (the wall index, or None), which `cast_many` casts with."""
 
     def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0, well_short: bool = False) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
