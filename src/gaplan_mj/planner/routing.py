@@ -63,16 +63,22 @@ def segment_free(cs: CSpace, a, b, clearance_m: float, step_m: float | None = No
     return bool(cs.clear_of(pts, clearance_m).all())
 
 
+def _lattice_extent(cs: CSpace, spacing_m: float) -> tuple[np.ndarray, int, int]:
+    """The whole lattice at ``spacing_m``: its first node [m] and its ``nx``, ``ny``."""
+    g = cs.grid
+    lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
+    nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
+    ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
+    return lo, nx, ny
+
+
 def _lattice_geometry(cs: CSpace, spacing_m: float, box: tuple[int, int, int, int] | None = None):
     """Node positions of a lattice over the map, or over the index window ``box`` =
     ``(i0, i1, j0, j1)`` (rows, columns, half-open) of it, and (dense C-space only) the
     clearance at every node and every edge midpoint, so that lattices at several
     clearances share one set of queries. Cached on the C-space per spacing; a window
-    inside a cached one is sliced from it."""
-    g = cs.grid
-    lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
-    nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
-    ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
+    inside a cached one is sliced from it (and windows inside a new one are dropped)."""
+    lo, nx, ny = _lattice_extent(cs, spacing_m)
     i0, i1, j0, j1 = box if box is not None else (0, ny, 0, nx)
     cache = cs.__dict__.setdefault("_lattice_cache", {}).setdefault(round(spacing_m, 9), [])
     for (c0, c1, d0, d1), (xy, clr, mids) in cache:
@@ -92,18 +98,18 @@ def _lattice_geometry(cs: CSpace, spacing_m: float, box: tuple[int, int, int, in
         # the edge from node (i, j) towards (i + dy, j + dx) has its midpoint half a step
         # along; indexed by its source node, like the masks in `build_lattice`
         mids = {(dy, dx): cs.clearance(xy + 0.5 * spacing_m * np.array([dx, dy])).reshape(h, w) for dy, dx in _NEIGHBOURS}
+    cache[:] = [e for e in cache if not (i0 <= e[0][0] and e[0][1] <= i1 and j0 <= e[0][2] and e[0][3] <= j1)]
     cache.append(((i0, i1, j0, j1), (xy, clr, mids)))
     return lo + np.array([j0, i0]) * spacing_m, w, h, xy, clr, mids
 
 
 @dataclass(frozen=True)
 class Window:
-    """The lattice nodes that a path from ``a`` to ``b`` no longer than ``sum_m`` can
-    use: those of the ellipse ``|x - a| + |x - b| <= sum_m``. ``box`` is the ellipse's
+    """The lattice nodes that a path from ``a`` to ``b`` no longer than some length can
+    use: those of the ellipse ``|x - a| + |x - b| <=`` that length. ``box`` is the ellipse's
     bounding window ``(i0, i1, j0, j1)`` in lattice indices, ``inside`` ``(i1 - i0,
     j1 - j0)`` bool its nodes in the ellipse."""
 
-    sum_m: float
     box: tuple[int, int, int, int]
     inside: np.ndarray
 
@@ -112,11 +118,8 @@ def ellipse_window(cs: CSpace, spacing_m: float, a_xy_m, b_xy_m, sum_m: float) -
     """The `Window` of paths from ``a_xy_m`` to ``b_xy_m`` of at most ``sum_m`` [m], or
     None where the ellipse's box leaves out less than a quarter of the map's lattice
     (the whole lattice then costs about as much)."""
-    g = cs.grid
     a, b = np.asarray(a_xy_m, float), np.asarray(b_xy_m, float)
-    lo = np.asarray(g.origin_xy_m) + 0.5 * spacing_m
-    nx = max(1, int(np.floor(g.size_m[0] / spacing_m)))
-    ny = max(1, int(np.floor(g.size_m[1] / spacing_m)))
+    lo, nx, ny = _lattice_extent(cs, spacing_m)
     c, half = 0.5 * (a + b), 0.5 * float(np.linalg.norm(b - a))
     big = 0.5 * sum_m
     small = math.sqrt(max(big * big - half * half, 0.0))
@@ -130,7 +133,7 @@ def ellipse_window(cs: CSpace, spacing_m: float, a_xy_m, b_xy_m, sum_m: float) -
     jj, ii = np.meshgrid(np.arange(j0, j1), np.arange(i0, i1))
     x, y = lo[0] + jj * spacing_m, lo[1] + ii * spacing_m
     inside = np.hypot(x - a[0], y - a[1]) + np.hypot(x - b[0], y - b[1]) <= sum_m
-    return Window(float(sum_m), (i0, i1, j0, j1), inside)
+    return Window((i0, i1, j0, j1), inside)
 
 
 def build_lattice(cs: CSpace, spacing_m: float, clearance_m: float, window: Window | None = None) -> Lattice:
