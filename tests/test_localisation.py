@@ -8,6 +8,7 @@ import pytest
 
 from gaplan_mj.nav.control import TRACK_M
 from gaplan_mj.nav.localisation import SonarEKF, cast_rays
+from gaplan_mj.nav.relocalise import Sweep
 
 # a 4 m x 2 m room with 0.1 m thick walls, and a pillar
 ROOM = np.array([
@@ -114,7 +115,7 @@ def test_wide_search_at_rest_finds_any_heading():
     ekf = SonarEKF((truth[0] - 0.6, truth[1] + 0.4, truth[2] - 2.1), MOUNTS, ROOM, TRACK_M)
     for _ in range(5):
         ekf.predict(0.0, 0.0)
-        ekf._sweeps.append((ekf.pose, sweep(truth)))
+        ekf._sweeps.append(Sweep(ekf.pose, sweep(truth)))
     assert ekf.sweeps_at_rest(5)
     assert ekf.relocalise(1.0, math.pi)
     assert np.allclose(ekf.pose, truth, atol=0.03)
@@ -139,7 +140,7 @@ def test_at_rest_a_box_in_front_of_the_sonars_does_not_lose_the_robot():
     z = sweep(truth)
     z[1:5] = 0.25
     for _ in range(5):
-        ekf._sweeps.append((ekf.pose, z.copy()))
+        ekf._sweeps.append(Sweep(ekf.pose, z.copy()))
     assert not ekf.relocalise(1.0, math.pi)  # every echo costs alike: nowhere explains them
     assert ekf.relocalise(1.0, math.pi, short_weight=0.1)
     assert np.allclose(ekf.pose, truth, atol=1e-12)  # confirmed where it was, not moved
@@ -243,7 +244,7 @@ def test_at_rest_a_lost_filter_forgives_a_box_but_not_walls_a_dm_nearer():
             z = sweep(truth)
             z[1:5] = front if front > 0 else z[1:5] + front
             for _ in range(5):
-                ekf._sweeps.append((ekf.pose, z.copy()))
+                ekf._sweeps.append(Sweep(ekf.pose, z.copy()))
             ekf.lost_for = 50
             made.append(ekf.relocalise(1.0, math.pi, short_weight=0.1, well_short=well_short))
             assert ekf.pose == pytest.approx(truth) and ekf.relocalisations == 0
@@ -263,14 +264,14 @@ def test_at_rest_a_lost_filter_is_let_off_a_step_of_the_fine_grid():
     z[2:4] = 0.3
     ekf = SonarEKF(est, MOUNTS, ROOM, TRACK_M)
     for _ in range(5):
-        ekf._sweeps.append((ekf.pose, z.copy()))
+        ekf._sweeps.append(Sweep(ekf.pose, z.copy()))
     ekf.lost_for = 50
     assert ekf.relocalise(1.0, math.pi, short_weight=0.1, well_short=True) is True
     assert ekf.pose == pytest.approx(truth, abs=1e-9) and ekf.lost_for == 0
     # the same sweeps, the box charged in full everywhere: no pose explains them
     ekf = SonarEKF(est, MOUNTS, ROOM, TRACK_M)
     for _ in range(5):
-        ekf._sweeps.append((ekf.pose, z.copy()))
+        ekf._sweeps.append(Sweep(ekf.pose, z.copy()))
     ekf.lost_for = 50
     assert ekf.relocalise(1.0, math.pi) is False and ekf.pose == pytest.approx(est)
 
@@ -289,7 +290,7 @@ def test_at_rest_the_allowance_grows_with_the_noise_the_sonars_show():
         ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
         for _ in range(5):
             z = sweep(truth)
-            ekf._sweeps.append((ekf.pose, np.where(z > 0, z + rng.normal(0.0, 0.06, 8), z)))
+            ekf._sweeps.append(Sweep(ekf.pose, np.where(z > 0, z + rng.normal(0.0, 0.06, 8), z)))
         ekf.sonar_sigma_m = learnt
         assert ekf.relocalise(1.0, math.pi) is found
         assert ekf.pose == pytest.approx(truth) and ekf.relocalisations == 0
@@ -310,7 +311,7 @@ def test_relocalisation_does_not_move_on_a_handful_of_echoes():
 
     def filter_with_sweeps():
         ekf = SonarEKF(est, MOUNTS, wall, TRACK_M)
-        ekf._sweeps = [(est, z.copy()) for _ in range(loc.RELOC_SWEEPS)]
+        ekf._sweeps = [Sweep(est, z.copy()) for _ in range(loc.RELOC_SWEEPS)]
         return ekf
 
     ekf = filter_with_sweeps()

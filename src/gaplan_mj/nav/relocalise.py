@@ -46,11 +46,6 @@ class Sweep(tuple):
         return tuple(self)
 
 
-def _readings(sweep) -> int:
-    # a plain (pose, z) pair too: tests store their own
-    return sweep.n if isinstance(sweep, Sweep) else int(np.isfinite(sweep[1]).sum())
-
-
 class Relocalisation:
     """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
     ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``
@@ -121,11 +116,11 @@ class Relocalisation:
         need, have, k = RELOC_SWEEPS * len(self.m), 0, len(self._sweeps)
         while k > 0 and have < need:
             k -= 1
-            have += _readings(self._sweeps[k])
+            have += self._sweeps[k].n
         del self._sweeps[:k]
 
     def _readings_stored(self) -> int:
-        return sum(_readings(sw) for sw in self._sweeps)
+        return sum(sw.n for sw in self._sweeps)
 
     def trusted(self) -> np.ndarray:
         """``(8,)`` the sonars relocalisation matches: all but the distrusted ones (which
@@ -141,7 +136,7 @@ class Relocalisation:
         need, have, k = n * len(self.m), 0, len(self._sweeps)
         while k > 0 and have < need:
             k -= 1
-            have += _readings(self._sweeps[k])
+            have += self._sweeps[k].n
         if have < need:
             return False
         p = np.array([q for q, _ in self._sweeps[k:]])
