@@ -104,3 +104,22 @@ def test_basis_caches_are_bounded_by_bytes():
     assert calls.count(5) == 2
     full.cache_clear()
     assert full.cache_info() == (0, 0)
+
+
+def test_a_basis_too_big_to_cache_is_decoded_through_csr(monkeypatch):
+    """`evaluate` builds no dense basis bigger than a cache's budget (a validated 4000²
+    path's would be 290 MB): there it decodes through the CSR basis, and the samples
+    are the dense product's to rounding."""
+    rng = np.random.default_rng(4)
+    ctrl = rng.uniform(0.0, 200.0, (3, 402, 2))
+    m = bspline.BASIS_CACHE_BYTES // (8 * 402) + 10  # just past the budget
+    dense = bspline.design_matrix(np.linspace(0.0, 1.0, m), bspline.clamped_knots(402, 3), 3) @ ctrl
+
+    def no_dense(*args):
+        raise AssertionError(f"a dense basis {args} was built")
+
+    monkeypatch.setattr(bspline, "basis_matrix", no_dense)
+    got = bspline.evaluate(ctrl, 3, m)
+    assert got.shape == (3, m, 2) and got.flags.c_contiguous
+    np.testing.assert_allclose(got, dense, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(got[:, [0, -1]], ctrl[:, [0, -1]])  # clamped: the ends are S and G

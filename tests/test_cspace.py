@@ -119,3 +119,23 @@ def test_exact_field_is_scipys_transform_bit_for_bit():
     got = exact_field_m(free, 0.0125, block_nodes=20_000)  # 38 rows a block, the last one short
     assert got.dtype == np.float32 and got.shape == free.shape
     assert np.array_equal(got, ref)
+
+
+def test_near_queries_in_blocks_are_the_whole_query(monkeypatch):
+    """`CSpace.clearance_near` answers a block of points at a time (a generation on a
+    4000² map asks a million): the same floats as one query, blocks of a single point
+    included; 0 in blocked squares, never short of the truth."""
+    import gaplan_mj.grid.cspace as cspace_mod
+
+    g = random_grid(0.05, seed=7)
+    cs = CSpace(g, 0.21, "sparse")
+    rng = np.random.default_rng(2)
+    w, h = g.size_m
+    pts = np.column_stack([rng.uniform(1.0, 1.0 + w, 3000), rng.uniform(-2.0, -2.0 + h, 3000)])
+    monkeypatch.setattr(cspace_mod, "NEAR_BLOCK", 1 << 30)
+    whole = cs.clearance_near(pts)
+    for block in (1, 7, 1000):
+        monkeypatch.setattr(cspace_mod, "NEAR_BLOCK", block)
+        np.testing.assert_array_equal(cs.clearance_near(pts), whole, err_msg=f"NEAR_BLOCK={block}")
+    ex = exact_clearance(g, pts)
+    assert (whole >= ex - 1e-9).all() and (whole[ex == 0.0] == 0.0).all() and (ex == 0.0).sum() > 100

@@ -198,3 +198,23 @@ def test_lattice_window_is_the_ellipse_and_searches_as_the_whole_map():
     assert 6.2 < whole[2] < 7.5 and small[2] == whole[2]
     assert [whole[0].xy_m[p].tolist() for p in whole[1]] == [small[0].xy_m[p].tolist() for p in small[1]]
     assert small[0].xy_m.shape[0] < 0.6 * whole[0].xy_m.shape[0]
+
+
+def test_a_group_taken_a_share_at_a_time_is_the_whole_bit_for_bit(monkeypatch):
+    """Past `GROUP_SAMPLES` a group of individuals is evaluated a share at a time (to
+    bound the memory of random individuals on huge maps): every term of every
+    individual is the very float the whole group gives, down to one individual a share."""
+    from gaplan_mj.planner import fitness
+
+    scn = load_scenario(SCENARIOS / "depot_30m.yaml")
+    pb = build_problem(scn)
+    fit = PathFitness(pb, 40, scn.planner)
+    genes = np.random.default_rng(3).uniform(fit.xl, fit.xu, (30, 80))
+    monkeypatch.setattr(fitness, "GROUP_SAMPLES", 1 << 40)
+    whole = fit.terms(genes)
+    for budget in (1, 1 << 14):  # one individual a share; a few
+        monkeypatch.setattr(fitness, "GROUP_SAMPLES", budget)
+        part = fit.terms(genes)
+        for k in whole:
+            np.testing.assert_array_equal(part[k], whole[k], err_msg=f"{k} with GROUP_SAMPLES={budget}")
+    assert (whole["hits"] > 0).all() and np.isfinite(whole["min_clearance"]).all()

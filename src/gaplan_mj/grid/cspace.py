@@ -64,6 +64,8 @@ def subcell_for(resolution_m: float, radius_m: float) -> int:
 DENSE_MAX_NODES = 2**26
 #: Above this many nodes at `SUBCELL` (about 1,000^2 cells), ``auto`` uses `COARSE_SUBCELL`.
 DENSE_FINE_MAX_NODES = 2**24
+#: Points per block of `CSpace.clearance_near` (a few tens of MB of temporaries).
+NEAR_BLOCK = 1 << 16
 #: Touching is allowed: overlap means closer than the radius by more than this [m]
 #: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
 EPS_M = 1e-6
@@ -245,14 +247,20 @@ class CSpace:
     def clearance_near(self, p: np.ndarray) -> np.ndarray:
         """Distance [m] from each point ``(N, 2)`` to the nearest of the few boundary
         squares nearest by centre (the tree's answer, what ``sparse`` reads): exact
-        away from crowded corners, never short. 0 in blocked squares."""
+        away from crowded corners, never short. 0 in blocked squares.
+
+        A block of `NEAR_BLOCK` points at a time: each point costs some 300 bytes of
+        temporaries, and a generation on a 4000² map re-queries a million samples
+        (a 230 MB transient, the peak of the whole plan, when taken at once)."""
         h = self.resolution_m
-        _, idx = self._tree.query(p, k=self._k, workers=_workers(len(p)))
-        idx = idx.reshape(len(p), -1)
-        c = self._centres[idx]  # (N, k, 2)
-        e = np.maximum(np.abs(p[:, None, :] - c) - 0.5 * h, 0.0)
-        d = np.sqrt((e * e).sum(axis=2)).min(axis=1)
-        return self._zero_in_blocked(p, d)
+        d = np.empty(len(p))
+        for a in range(0, len(p), NEAR_BLOCK):
+            q = p[a : a + NEAR_BLOCK]
+            _, idx = self._tree.query(q, k=self._k, workers=_workers(len(q)))
+            c = self._centres[idx.reshape(len(q), -1)]  # (n, k, 2)
+            e = np.maximum(np.abs(q[:, None, :] - c) - 0.5 * h, 0.0)
+            d[a : a + NEAR_BLOCK] = self._zero_in_blocked(q, np.sqrt((e * e).sum(axis=2)).min(axis=1))
+        return d
 
     def _zero_in_blocked(self, p: np.ndarray, d: np.ndarray) -> np.ndarray:
         """``d`` with 0 where a point ``(N, 2)`` lies in a blocked cell or outside the map."""

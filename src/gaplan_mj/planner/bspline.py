@@ -249,21 +249,27 @@ def span_basis32(n_ctrl: int, degree: int, per_span: tuple[int, ...]):
 
     data, span, k = _span_rows(n_ctrl, degree, per_span)
     data = data.astype(np.float32)
+    # int32 indices throughout (what scipy keeps for them anyway): a random individual
+    # of 400 control points on a 4000² map has 650,000 rows, and int64 temporaries
+    # doubled the build's 150 MB transient
+    span = span.astype(np.int32)
     M = len(span)
-    cols = (span[:, None] + np.arange(k + 1)).ravel()
-    B = csr_matrix((data.ravel(), cols, np.arange(M + 1) * (k + 1)), shape=(M, n_ctrl))
+    cols = (span[:, None] + np.arange(k + 1, dtype=np.int32)).ravel()
+    B = csr_matrix((data.ravel(), cols, np.arange(M + 1, dtype=np.int32) * np.int32(k + 1)), shape=(M, n_ctrl))
+    del cols
     # Row i of diff(B) lives on columns span[i] .. span[i] + k + 1 (the next row is on the
     # same span or the one after): a band of k + 2, built directly rather than by
     # subtracting two sparse slices (a third of the GA's time on long routes).
     shift = span[1:] - span[:-1]
     band = np.zeros((M - 1, k + 2), np.float32)
-    rows = np.arange(M - 1)
+    rows = np.arange(M - 1, dtype=np.int32)
     band[:, : k + 1] -= data[:-1]
     for c in range(k + 1):  # one column of the next row at a time: no index repeats
         band[rows, shift + c] += data[1:, c]
-    dcols = (span[:-1, None] + np.arange(k + 2)).ravel()
+    del rows, shift, data
+    dcols = (span[:-1, None] + np.arange(k + 2, dtype=np.int32)).ravel()
     keep = dcols < n_ctrl  # the band's last column is past the end on the last span
-    indptr = np.concatenate([[0], np.cumsum(keep.reshape(M - 1, k + 2).sum(axis=1))])
+    indptr = np.concatenate([[0], np.cumsum(keep.reshape(M - 1, k + 2).sum(axis=1, dtype=np.int32), dtype=np.int32)]).astype(np.int32)
     dB = csr_matrix((band.ravel()[keep], dcols[keep], indptr), shape=(M - 1, n_ctrl))
     return B, dB
 
@@ -308,9 +314,20 @@ def control_polygon(start_xy: np.ndarray, goal_xy: np.ndarray, genes: np.ndarray
 
 
 def evaluate(ctrl: np.ndarray, degree: int, n_samples: int) -> np.ndarray:
-    """Spline samples ``(n_pop, n_samples, 2)`` of control points ``(n_pop, n_ctrl, 2)``."""
-    B = basis_matrix(ctrl.shape[1], degree, n_samples)
-    return np.matmul(B, ctrl)
+    """Spline samples ``(n_pop, n_samples, 2)`` of control points ``(n_pop, n_ctrl, 2)``.
+
+    A dense basis bigger than a cache's budget is not built: a 120 m path of 400
+    control points sampled at a quarter step (the validated path a planner hands on)
+    would need a 290 MB matrix, the largest allocation of a whole 4000² plan. Such
+    curves are decoded through the CSR basis instead (``degree + 1`` values a row; the
+    same values to rounding, the sums being taken over the nonzeros alone)."""
+    n_pop, n_ctrl = ctrl.shape[0], ctrl.shape[1]
+    if n_samples * n_ctrl * 8 <= BASIS_CACHE_BYTES:
+        return np.matmul(basis_matrix(n_ctrl, degree, n_samples), ctrl)
+    k = effective_degree(n_ctrl, degree)
+    B = design_matrix_csr(np.linspace(0.0, 1.0, n_samples), clamped_knots(n_ctrl, k), k)
+    flat = np.ascontiguousarray(np.asarray(ctrl, float).transpose(1, 0, 2)).reshape(n_ctrl, 2 * n_pop)
+    return np.ascontiguousarray((B @ flat).reshape(n_samples, n_pop, 2).transpose(1, 0, 2))
 
 
 def sample_dense_enough(ctrl: np.ndarray, degree: int, max_step_m: float) -> np.ndarray:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import PlannerConfig
-from ..grid.cspace import EPS_M, THRESHOLD_TOLERANCE_M
+from ..grid.cspace import EPS_M, NEAR_BLOCK, THRESHOLD_TOLERANCE_M
 from ..nav import profile as trajectory
 from . import bspline
 from .problem import PlanningProblem
@@ -30,6 +30,9 @@ from .problem import PlanningProblem
 #: With ``objective: time`` the collision penalty is alpha / this speed [m/s]: every
 #: collision-free path drives its length faster than 1 cm/s on average.
 TIME_FLOOR_MPS = 0.01
+#: Samples of one group of individuals evaluated at once (each of a dozen float32
+#: arrays then holds 4 MB).
+GROUP_SAMPLES = 1 << 20
 
 
 class PathFitness:
@@ -116,37 +119,56 @@ class PathFitness:
             idx = np.flatnonzero(rung == r)
             per_span = bspline.span_counts(speeds[idx].max(axis=0), limit)
             B, dB = bspline.span_basis32(ctrl.shape[1], self.degree, per_span)
-            # GEMMs per group and coordinate: (M, n_ctrl) @ (n_ctrl, k)
-            cx = ctrl[idx, :, 0].T.astype(np.float32)
-            cy = ctrl[idx, :, 1].T.astype(np.float32)
-            x, y = B @ cx, B @ cy
-            seg = np.hypot(dB @ cx, dB @ cy)
-            clr = self._clearance(x, y, unit, r_coll, extra)
-            length[idx] = seg.sum(axis=0, dtype=np.float64) * unit
-            if self.objective == "time":
-                # curvature from differences of float32 samples would be noise: float64
-                B64 = bspline.span_basis64(ctrl.shape[1], self.degree, per_span)
-                c64 = ctrl[idx] * unit
-                t_min[idx] = trajectory.min_time_batch(B64 @ c64[:, :, 0].T, B64 @ c64[:, :, 1].T, self.limits)
-            # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
-            # in collision over the sample interval, rounded up — >= 1 iff any sample collides,
-            # and independent of how this evaluation happened to spread its samples.
-            coll = (clr < r_coll).view(np.uint8)
-            w = coll[1:] + coll[:-1]  # 0, 1 or 2 ends of each step in collision
-            coll_len[idx] = 0.5 * np.einsum("ij,ij->j", w, seg, dtype=np.float64) * unit if w.any() else 0.0
-            if extra:
-                min_clr[idx] = clr.min(axis=0)
-            if self.clearance_weight > 0:
-                short = np.maximum(0.0, self.radius + self.clearance_target - clr[1:])
-                penalty[idx] += self.clearance_weight * (short * seg * unit).sum(axis=0)
-            if self.curvature_weight > 0:
-                ang = np.arctan2(np.diff(y, axis=0), np.diff(x, axis=0))
-                turn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=0))))
-                penalty[idx] += self.curvature_weight * turn.sum(axis=0)
+            # a group's samples by its individuals (B's rows by idx) are several arrays at
+            # once: past GROUP_SAMPLES (random individuals of 400 control points on a 4000²
+            # map, 400,000 samples each) they are taken a share of the group at a time,
+            # the same values column for column
+            share = max(1, GROUP_SAMPLES // B.shape[0])
+            for part in (idx,) if len(idx) <= share else np.array_split(idx, -(-len(idx) // share)):
+                out = self._group(ctrl[part], B, dB, per_span, unit, r_coll, extra)
+                length[part], coll_len[part], t_min[part], min_clr[part] = out[:4]
+                penalty[part] += out[4]
         hits = np.ceil(coll_len / self.max_step_m - 1e-9).astype(np.int64)
         cost = length if self.objective == "length" else t_min
         F = cost + self.alpha * hits + penalty
         return {"fitness": F, "length": length, "time": t_min, "hits": hits, "min_clearance": min_clr}
+
+    def _group(self, ctrl: np.ndarray, B, dB, per_span: tuple[int, ...], unit: float, r_coll: np.float32,
+               extra: bool) -> tuple[np.ndarray, ...]:
+        """`terms` for individuals ``ctrl (k, n_ctrl, 2)`` (in lattice units with the
+        dense C-space) sampled on one basis ``B``, ``dB`` (`bspline.span_basis32` of
+        ``per_span``): ``(k,)`` length [m], arc length in collision [m], minimum time [s]
+        (0 for ``length``), minimum clearance [m] (nan without ``extra``) and penalty."""
+        k = ctrl.shape[0]
+        # GEMMs per group and coordinate: (M, n_ctrl) @ (n_ctrl, k)
+        cx = ctrl[:, :, 0].T.astype(np.float32)
+        cy = ctrl[:, :, 1].T.astype(np.float32)
+        x, y = B @ cx, B @ cy
+        seg = np.hypot(dB @ cx, dB @ cy)
+        clr = self._clearance(x, y, unit, r_coll, extra)
+        length = seg.sum(axis=0, dtype=np.float64) * unit
+        t_min, min_clr, penalty = np.zeros(k), np.full(k, np.nan), np.zeros(k)
+        if self.objective == "time":
+            # curvature from differences of float32 samples would be noise: float64
+            B64 = bspline.span_basis64(ctrl.shape[1], self.degree, per_span)
+            c64 = ctrl * unit
+            t_min = trajectory.min_time_batch(B64 @ c64[:, :, 0].T, B64 @ c64[:, :, 1].T, self.limits)
+        # Eq. 2 counts points "at uniform intervals" in collision: that is the arc length
+        # in collision over the sample interval, rounded up — >= 1 iff any sample collides,
+        # and independent of how this evaluation happened to spread its samples.
+        coll = (clr < r_coll).view(np.uint8)
+        w = coll[1:] + coll[:-1]  # 0, 1 or 2 ends of each step in collision
+        coll_len = 0.5 * np.einsum("ij,ij->j", w, seg, dtype=np.float64) * unit if w.any() else np.zeros(k)
+        if extra:
+            min_clr = clr.min(axis=0)
+        if self.clearance_weight > 0:
+            short = np.maximum(0.0, self.radius + self.clearance_target - clr[1:])
+            penalty += self.clearance_weight * (short * seg * unit).sum(axis=0)
+        if self.curvature_weight > 0:
+            ang = np.arctan2(np.diff(y, axis=0), np.diff(x, axis=0))
+            turn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=0))))
+            penalty += self.curvature_weight * turn.sum(axis=0)
+        return length, coll_len, t_min, min_clr, penalty
 
     def _clearance(self, x: np.ndarray, y: np.ndarray, unit: float, r_coll: np.float32, extra: bool) -> np.ndarray:
         """Clearance [m] (float32) of samples ``x, y (M, k)``, in lattice units with the
@@ -161,10 +183,17 @@ class PathFitness:
             # readings within the field's error of the radius are made exact
             amb = np.abs(clr - r_coll) < np.float32(self.cs.dense_error_m)
             if self.refine and amb.any():
-                ii = np.nonzero(amb)
-                world = np.column_stack([x[ii], y[ii]]).astype(np.float64) * unit + origin
-                clr = clr.copy()
-                clr[ii] = self.cs.clearance_near(world).astype(np.float32)
+                # a block at a time: on a 4000² map a generation re-queries millions of
+                # samples, and their metres and the tree's answers taken at once were the
+                # plan's peak (a 290 MB transient)
+                ii = np.flatnonzero(amb)
+                clr = clr.ravel()  # a view of the gather's own array, not of the field
+                xs, ys = x.ravel(), y.ravel()
+                for a in range(0, len(ii), NEAR_BLOCK):
+                    jj = ii[a : a + NEAR_BLOCK]
+                    world = np.column_stack([xs[jj], ys[jj]]).astype(np.float64) * unit + origin
+                    clr[jj] = self.cs.clearance_near(world).astype(np.float32)
+                clr = clr.reshape(x.shape)
             return clr
         if extra:
             return self.cs.clearance(np.column_stack([x.ravel(), y.ravel()])).reshape(x.shape).astype(np.float32)

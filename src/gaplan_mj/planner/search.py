@@ -70,7 +70,8 @@ def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.n
     both on the fitness's own sampling and on exactly the samples handed on. Candidates
     are tried best first, so usually one is checked (once per run, not a hot path);
     the initial population (``X0``, ``F0``) last, so that children grazing a wall
-    between samples never leave the run worse than its seeds."""
+    between samples never leave the run worse than its seeds. Returns ``(genes, free,
+    samples (M, 2) [m] at that density or None)``."""
     cand = [x_best[None], X[np.argsort(F)]]
     if X0 is not None:
         cand.append(X0[np.argsort(F0)])
@@ -79,8 +80,8 @@ def _validated_best(fit: PathFitness, X: np.ndarray, F: np.ndarray, x_best: np.n
         if fit.terms(x[None], density=4, details=False)["hits"][0] == 0:
             pts = fit.samples(x[None], density=4)[0]
             if fit.cs.clear_of(pts, fit.radius).all():
-                return x, True
-    return cand[0], False
+                return x, True, pts
+    return cand[0], False, None
 
 
 def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator, *, keep_population: bool = True, on_generation=None) -> PlanResult:
@@ -130,8 +131,8 @@ def plan(problem: PlanningProblem, cfg: PlannerConfig, rng: np.random.Generator,
             hist_all.setdefault(k, []).extend(np.asarray(v, float).tolist())
         evals_total += fit.n_evals
         gens_total += res.generations
-        x, ok = _validated_best(fit, res.X, res.F, res.x_best, X0, F0)
-        best = (fit, x, ok, res)
+        x, ok, pts = _validated_best(fit, res.X, res.F, res.x_best, X0, F0)
+        best = (fit, x, ok, res, pts)
         out_of_time = deadline is not None and time.perf_counter() >= deadline
         if ok or not cfg.grow_waypoints or n >= cfg.max_waypoints or out_of_time:
             break
@@ -167,11 +168,12 @@ def _initial_population(fit: PathFitness, routes, seeded, cfg: PlannerConfig, rn
 
 def _result(cfg: PlannerConfig, h: float, best, gens_total: int, evals_total: int, hist_all: dict, pop_log: list,
             routes, tried: list[str], t0: float) -> PlanResult:
-    fit, x, ok, res = best
+    fit, x, ok, res, pts = best
     t = fit.terms(x[None], density=4)
     # hand on the samples at the validated 4x density: the chords the controller follows
     # then stray from the curve by (step/4)^2 kappa / 8, a fraction of a millimetre
-    pts = fit.samples(x[None], density=4)[0]
+    # (those validation sampled, if it found one: on a 4000² map a sampling is 0.3 s)
+    pts = fit.samples(x[None], density=4)[0] if pts is None else pts
     prof = trajectory.profile(pts, fit.limits)
     status = "planned" if ok else "plan_failed"
     msg = "feasible path found" if ok else "no collision-free individual found; tried " + "; then ".join(tried)
