@@ -366,6 +366,39 @@ def test_wall_index_casts_what_every_box_gives():
         assert np.array_equal(r, ref_r[k : k + 8]) and np.array_equal(f, ref_f[k : k + 8])
 
 
+def test_the_compiled_casts_are_numpys_bit_for_bit():
+    """A relocalisation's tens of thousands of rays go to the compiled kernels
+    (`raycast_jit`): through the wall index and against every box, the ranges are the
+    very floats numpy's slab method gives (signed zeros included) and the faces its
+    faces — for rays from the grid's own points, axis-parallel ones, rays from inside a
+    box and along a shared seam."""
+    from gaplan_mj.nav import raycast
+
+    walls, pb = _depot_walls()
+    index = raycast.WallIndex(walls)
+    rng = np.random.default_rng(12)
+    n = raycast.COMPILED_MIN_RAYS + 500
+    free = np.argwhere(pb.cspace.free_cells)
+    c = free[rng.integers(len(free), size=n)]
+    lo, h = np.asarray(pb.grid.origin_xy_m), pb.grid.resolution_m
+    org = lo + (c[:, ::-1] + 0.5) * h + rng.uniform(-0.3, 0.3, (n, 2))
+    org[:2000] = np.round(org[:2000] / h) * h  # on the map's grid: edges and corners
+    ang = rng.uniform(-math.pi, math.pi, n)
+    ang[:600] = rng.integers(-4, 5, 600) * (math.pi / 2)
+    org[2000:2020] = walls[:20, :2] + 0.01
+    org[2020:2040, 1] = walls[20:40, 1]
+    ref = [cast_rays(org[a : a + 2000], ang[a : a + 2000], walls, 5.0) for a in range(0, n, 2000)]
+    ref_r, ref_f = np.concatenate([r for r, _ in ref]), np.concatenate([f for _, f in ref])
+    near = walls[raycast.boxes_within(walls, *org.mean(axis=0), 6.0)]
+    ref_near = [cast_rays(org[a : a + 2000], ang[a : a + 2000], near, 5.0) for a in range(0, n, 2000)]
+    for (r, f), (want_r, want_f) in (
+        (index.cast_each(org, ang, 5.0), (ref_r, ref_f)),
+        (raycast.cast_rays_many(org, ang, near, 5.0), (np.concatenate([x for x, _ in ref_near]), np.concatenate([y for _, y in ref_near]))),
+    ):
+        assert np.array_equal(r.view(np.int64), want_r.view(np.int64)) and np.array_equal(f, want_f)
+    assert np.isfinite(ref_r).mean() > 0.3 and (ref_r == 0).sum() >= 20
+
+
 def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
     """A 10 cm step in a wall (one box ending at y = 0, the next starting there 0.1 m
     further on): the ray along y = 0 reads 3.0 or 3.1 m by a hundredth of a radian, so

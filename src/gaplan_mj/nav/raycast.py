@@ -145,6 +145,38 @@ def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np
     return np.where(hit, r, np.inf), np.where(hit, face, -1)
 
 
+#: Casts of at least this many rays go to the compiled kernels (`raycast_jit`): a
+#: relocalisation's search. A sweep's handful stays in numpy (numba's import and a
+#: kernel's first load cost more than a short run's whole drive).
+COMPILED_MIN_RAYS = 20_000
+
+
+def compiled_for(n_rays: int) -> bool:
+    """Whether a cast of ``n_rays`` in all goes to the compiled kernels."""
+    return n_rays >= COMPILED_MIN_RAYS
+
+
+def _compiled():
+    from . import raycast_jit
+
+    return raycast_jit
+
+
+def cast_rays_many(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np.ndarray, max_range_m: float,
+                   compiled: bool | None = None):
+    """`cast_rays`, the same floats, for many rays: compiled (a pass over the boxes per
+    ray, without numpy's rays x boxes arrays) if ``compiled``, or by default when there
+    are at least `COMPILED_MIN_RAYS` (a caller casting a big batch in parts says so)."""
+    k = len(angles_rad)
+    if not (compiled_for(k) if compiled is None else compiled) or len(boxes_xyxy_m) == 0:
+        return cast_rays(origins_xy_m, angles_rad, boxes_xyxy_m, max_range_m)
+    o = np.ascontiguousarray(origins_xy_m, float)
+    r, f = np.empty(k), np.empty(k, np.int64)
+    _compiled().cast_all(o[:, 0].copy(), o[:, 1].copy(), np.cos(angles_rad), np.sin(angles_rad),
+                         np.ascontiguousarray(boxes_xyxy_m, float), float(max_range_m), r, f)
+    return r, f
+
+
 class WallIndex:
     """Wall rectangles bucketed on a uniform grid, so that a sweep's rays are cast
     against the boxes near them rather than every box within sonar range (a SLAM map
@@ -211,7 +243,7 @@ class WallIndex:
         """`cast_rays` against the boxes, through the index."""
         return cast_rays(origins_xy_m, angles_rad, self.boxes[self.candidates(origins_xy_m, angles_rad, max_range_m)], max_range_m)
 
-    def cast_each(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
+    def cast_each(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float, compiled: bool | None = None):
         """`cast_rays` for many rays ``(k, 2)``, ``(k,)`` (a relocalisation's thousands),
         each against only the boxes of its own buckets: the slab test on (ray, box)
         pairs, then each ray's nearest hit — the lowest box index among equal ranges, as
@@ -220,6 +252,8 @@ class WallIndex:
         out_r, out_f = np.full(k, np.inf), np.full(k, -1)
         if k == 0 or len(self.boxes) == 0:
             return out_r, out_f
+        if compiled_for(k) if compiled is None else compiled:
+            return self._cast_each_compiled(origins_xy_m, angles_rad, max_range_m)
         b, inside, c, s = self._samples(origins_xy_m, angles_rad, max_range_m)
         # a ray crosses a (convex) bucket in one stretch: a bucket differing from the
         # previous sample's is a new (ray, bucket), without a sort
@@ -245,6 +279,20 @@ class WallIndex:
         out_r[rays] = np.where(hit, r, np.inf)
         out_f[rays] = np.where(hit, face, -1)
         return out_r, out_f
+
+    def _cast_each_compiled(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
+        """`cast_each` by the compiled kernel: the same samples along each ray (those
+        of `_samples`), buckets and slab test, one ray at a time."""
+        k = len(angles_rad)
+        o = np.ascontiguousarray(origins_xy_m, float)
+        r, f = np.empty(k), np.empty(k, np.int64)
+        ny, nx = self.shape
+        n_samples = len(np.arange(0.0, max_range_m + self.step_m, self.step_m))
+        _compiled().cast_buckets(o[:, 0].copy(), o[:, 1].copy(), np.cos(angles_rad), np.sin(angles_rad), n_samples,
+                                 self.step_m, float(self.lo[0]), float(self.lo[1]), self.cell_m, nx, ny,
+                                 np.asarray(self._start, np.int64), np.asarray(self._members, np.int64), self.boxes,
+                                 float(max_range_m), r, f)
+        return r, f
 
 
 def _slabs(o: np.ndarray, c: np.ndarray, s: np.ndarray, B: np.ndarray):

@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 
-from .raycast import cast_rays, cone_cast
+from . import raycast
+from .raycast import cast_rays_many, cone_cast
 
 
 #: Relocalisation moves the pose only on at least this many echoes in its sweeps.
@@ -77,6 +78,8 @@ class Relocalisation:
         use = self.trusted().astype(float)[js]
         mx, my, ma = self.m[js, 0], self.m[js, 1], self.m[js, 2]
         rx, ry, rth = rel[ks, 0][None], rel[ks, 1][None], rel[ks, 2][None]  # (1, F) each reading's past pose
+        # a search's many rays go to the compiled caster, every part of it (same floats)
+        compiled = raycast.compiled_for(len(poses) * len(zf) * len(self.cone))
         for a in range(0, len(poses), 256):  # bounded memory on maps with many walls
             P = poses[a:a + 256]
             c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
@@ -86,7 +89,7 @@ class Relocalisation:
             cb, sb = np.cos(bth), np.sin(bth)
             ox = bx + cb * mx - sb * my  # (C, F)
             oy = by + sb * mx + cb * my
-            r, _ = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth + ma).ravel(), boxes)
+            r, _ = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth + ma).ravel(), boxes, compiled)
             r = r.reshape(ox.shape)
             zz = np.broadcast_to(zf[None], r.shape)
             seen, echo = np.isfinite(r), zz > 0.0
@@ -100,15 +103,18 @@ class Relocalisation:
             cost[a:a + 256] = (res * use).sum(axis=1)
         return cost
 
-    def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray):
+    def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray,
+                  compiled: bool | None = None):
         """First hits ``(range, face)`` of many rays from near the estimate: through the
         wall index on a big map (each ray against its own buckets' boxes), else against
-        ``boxes_near`` (`_boxes_near` of the estimate). The same values either way. Each
-        ray is a sonar's axis: the nearest hit across its cone."""
+        ``boxes_near`` (`_boxes_near` of the estimate); by the compiled caster if
+        ``compiled`` (None: by their count). The same values every way. Each ray is a
+        sonar's axis: the nearest hit across its cone."""
+        rmax = self.rmax
         if self._index is not None:
-            index, rmax = self._index, self.rmax
-            return cone_cast(lambda o, a: index.cast_each(o, a, rmax), origins_xy_m, angles_rad, self.cone)[:2]
-        return cone_cast(lambda o, a: cast_rays(o, a, boxes_near, self.rmax), origins_xy_m, angles_rad, self.cone)[:2]
+            index = self._index
+            return cone_cast(lambda o, a: index.cast_each(o, a, rmax, compiled), origins_xy_m, angles_rad, self.cone)[:2]
+        return cone_cast(lambda o, a: cast_rays_many(o, a, boxes_near, rmax, compiled), origins_xy_m, angles_rad, self.cone)[:2]
 
     def _trim_sweeps(self) -> None:
         """Keep the stored sweeps that hold the last `RELOC_SWEEPS` sweeps' worth of
