@@ -1,5 +1,7 @@
 """Rays against axis-aligned wall rectangles, vectorised over rays and boxes: what the
-sonar EKF predicts each transducer should read."""
+sonar EKF predicts each transducer should read. Casts of many rays (a relocalisation's
+search) go to the same slab test compiled (`gaplan_mj.nav.raycast_jit`), the same
+floats."""
 
 from __future__ import annotations
 
