@@ -32,11 +32,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-try:  # the tree's own module: scipy.spatial's package init also loads distance, qhull and
-    # transform (a quarter of a second of imports that nothing here uses)
-    from scipy.spatial._ckdtree import cKDTree
-except ImportError:  # pragma: no cover - a scipy that moved it
-    from scipy.spatial import cKDTree
+# scipy.spatial's package init loads distance, qhull and transform too (0.05-0.16 s of
+# imports that nothing here uses); importing the tree's own module does not spare it,
+# as a package always runs before its submodules
+from scipy.spatial import cKDTree
 
 from ..exceptions import ConfigError
 from ..robot import AMIGOBOT
