@@ -153,9 +153,10 @@ def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np
 COMPILED_MIN_RAYS = 20_000
 
 
-def compiled_for(n_rays: int) -> bool:
-    """Whether a cast of ``n_rays`` in all goes to the compiled kernels."""
-    return n_rays >= COMPILED_MIN_RAYS
+def compiled_for(n_rays: int, compiled: bool | None = None) -> bool:
+    """Whether a cast of ``n_rays`` in all goes to the compiled kernels: as ``compiled``
+    says, or by the count where it says nothing."""
+    return n_rays >= COMPILED_MIN_RAYS if compiled is None else compiled
 
 
 def _compiled():
@@ -170,7 +171,7 @@ def cast_rays_many(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_
     ray, without numpy's rays x boxes arrays) if ``compiled``, or by default when there
     are at least `COMPILED_MIN_RAYS` (a caller casting a big batch in parts says so)."""
     k = len(angles_rad)
-    if not (compiled_for(k) if compiled is None else compiled) or len(boxes_xyxy_m) == 0:
+    if not compiled_for(k, compiled) or len(boxes_xyxy_m) == 0:
         return cast_rays(origins_xy_m, angles_rad, boxes_xyxy_m, max_range_m)
     o = np.ascontiguousarray(origins_xy_m, float)
     r, f = np.empty(k), np.empty(k, np.int64)
@@ -254,7 +255,7 @@ class WallIndex:
         out_r, out_f = np.full(k, np.inf), np.full(k, -1)
         if k == 0 or len(self.boxes) == 0:
             return out_r, out_f
-        if compiled_for(k) if compiled is None else compiled:
+        if compiled_for(k, compiled):
             return self._cast_each_compiled(origins_xy_m, angles_rad, max_range_m)
         b, inside, c, s = self._samples(origins_xy_m, angles_rad, max_range_m)
         # a ray crosses a (convex) bucket in one stretch: a bucket differing from the

@@ -116,14 +116,20 @@ class Relocalisation:
             return cone_cast(lambda o, a: index.cast_each(o, a, rmax, compiled), origins_xy_m, angles_rad, self.cone)[:2]
         return cone_cast(lambda o, a: cast_rays_many(o, a, boxes_near, rmax, compiled), origins_xy_m, angles_rad, self.cone)[:2]
 
-    def _trim_sweeps(self) -> None:
-        """Keep the stored sweeps that hold the last `RELOC_SWEEPS` sweeps' worth of
-        readings (5 sweeps when all sonars fire at once; 40 ticks of one at a time)."""
-        need, have, k = RELOC_SWEEPS * len(self.m), 0, len(self._sweeps)
+    def _newest_holding(self, n_sweeps: int) -> tuple[int, int]:
+        """``(k, readings)``: the stored sweeps from ``k`` on are the fewest newest that
+        hold ``n_sweeps`` sweeps' worth of readings (all of them if they hold fewer),
+        and how many readings they hold."""
+        need, have, k = n_sweeps * len(self.m), 0, len(self._sweeps)
         while k > 0 and have < need:
             k -= 1
             have += self._sweeps[k].n
-        del self._sweeps[:k]
+        return k, have
+
+    def _trim_sweeps(self) -> None:
+        """Keep the stored sweeps that hold the last `RELOC_SWEEPS` sweeps' worth of
+        readings (5 sweeps when all sonars fire at once; 40 ticks of one at a time)."""
+        del self._sweeps[: self._newest_holding(RELOC_SWEEPS)[0]]
 
     def _readings_stored(self) -> int:
         return sum(sw.n for sw in self._sweeps)
@@ -137,13 +143,10 @@ class Relocalisation:
         return keep if 2 * int(keep.sum()) >= len(keep) else np.ones(len(keep), bool)
 
     def sweeps_at_rest(self, n: int) -> bool:
-        """Whether the last ``n`` stored sweeps were taken without moving (2 mm, 2 mrad)."""
-        # n sweeps' worth of readings, back from the newest
-        need, have, k = n * len(self.m), 0, len(self._sweeps)
-        while k > 0 and have < need:
-            k -= 1
-            have += self._sweeps[k].n
-        if have < need:
+        """Whether the newest stored ticks holding the last ``n`` sweeps' worth of readings
+        were taken without moving (2 mm, 2 mrad)."""
+        k, have = self._newest_holding(n)
+        if have < n * len(self.m):
             return False
         p = np.array([q for q, _ in self._sweeps[k:]])
         return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
