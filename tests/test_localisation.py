@@ -327,6 +327,28 @@ def test_relocalisation_does_not_move_on_a_handful_of_echoes():
         loc.RELOC_MIN_RAYS = keep
 
 
+def test_a_miss_where_the_map_is_met_at_grazing_incidence_costs_nothing():
+    """A wall along y = 1 m: the sonar 15 degrees off the heading meets it at 75 degrees
+    of incidence, 3.75 m off, the one at 41 degrees at 49. A smooth face met so obliquely
+    reflects the pulse away (the specular miss), and the filter uses no such ray: five
+    sweeps with the first missing cost nothing at the true pose; with the second missing
+    instead, each miss costs the truncation (0.1 m, squared)."""
+    from gaplan_mj.nav.relocalise import RELOC_TRUNCATE_M
+
+    wall = np.array([[-5.0, 1.0, 10.0, 1.1]])
+    truth = (0.0, 0.0, 0.0)
+    ekf = SonarEKF(truth, MOUNTS, wall, TRACK_M)
+    _, _, _, inc = ekf.expected()
+    assert math.degrees(inc[2]) == pytest.approx(75.0) and math.degrees(inc[1]) == pytest.approx(49.0)
+    assert ekf.n.max_incidence_rad < inc[2] and inc[1] < ekf.n.max_incidence_rad
+    for miss, cost in ((2, 0.0), (1, 5 * RELOC_TRUNCATE_M**2)):
+        z = sweep(truth, walls=wall)
+        assert z[1] > 0 and z[2] == pytest.approx(0.97 / math.sin(math.radians(15.0)), abs=0.01)
+        z[miss] = -1.0
+        ekf._sweeps = [Sweep(truth, z.copy()) for _ in range(5)]
+        assert ekf.sweep_cost(np.array([truth]))[0] == pytest.approx(cost, abs=1e-12)
+
+
 def _depot_walls():
     from conftest import SCENARIOS
     from gaplan_mj.config import load_scenario
@@ -425,6 +447,30 @@ def test_a_ray_at_an_edge_of_the_walls_counts_its_spread_as_noise():
     assert turned[1] > 0.01 and turned[0] < 0.3 * turned[1], turned
 
 
+def test_a_reading_the_edge_alone_explains_moves_nothing():
+    """A 1 m step in a wall: the ray along y = 0 reads 3.0 or 4.0 m by a hundredth of a
+    radian, a spread of 1 m. A reading off the far box passes the gate the spread widens
+    (3.5 sigma is 3.5 m there), but the near face's Jacobian does not hold across the
+    edge, and the linear update would turn the pose to explain a metre: it is neither
+    used nor judged, and with the other two rays reading exactly what is predicted the
+    pose does not move by a bit. A reading of the main face, 3 cm long, is used (with
+    the spread for its noise, as before)."""
+    step = np.array([[3.0, -2.0, 3.2, 0.0], [4.0, 0.0, 4.2, 2.0]])
+    mounts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -0.3], [0.0, 0.0, 0.3]])
+    for dz, used in ((None, 2), (0.03, 3)):
+        ekf = SonarEKF((0.0, 0.0, 0.0), mounts, step, TRACK_M, pose_sigma0=(0.05, 0.05, 0.004))
+        r, _, _, inc = ekf.expected()
+        assert r[0] in (3.0, 4.0) and r[1:].tolist() == pytest.approx([3.0 / math.cos(0.3), 4.0 / math.cos(0.3)])
+        assert ekf.edge_spread(r, inc)[0] == pytest.approx(4.0 / math.cos(0.01) - 3.0 if r[0] == 3.0 else 1.0, abs=1e-3)
+        z = np.array([7.0 - r[0] if dz is None else r[0] + dz, r[1], r[2]])
+        assert ekf.update(z) == used
+        if dz is None:
+            assert ekf.pose == (0.0, 0.0, 0.0)
+            assert [e for e, _, _ in ekf._judged] == [False, True, True]
+        else:
+            assert ekf.pose[0] < 0.0  # by little: its noise is the spread's
+
+
 def test_a_reading_another_face_within_the_heading_doubt_explains_is_not_used():
     """A wall with a 10 cm step at y = 0.1, 3 m ahead. The estimate's ray (heading 0)
     meets the near face at 3.0 m; a robot turned 0.05 rad, as its heading's doubt
@@ -503,7 +549,8 @@ def test_the_search_costs_only_the_readings_there_are_as_a_reading_by_reading_su
     the others), against the sum worked reading by reading: each
     reading's sonar cast (across its cone) from a candidate pose, its squared residual
     truncated at 0.1 m, an echo where the map has nothing or nothing where it has a wall
-    costing the truncation; a transducer that did not fire costs nothing. The robot
+    costing the truncation (unless that wall is met at grazing incidence, beyond 65
+    degrees: the specular miss); a transducer that did not fire costs nothing. The robot
     stands still; each sweep is placed by the estimate's change since it."""
     from gaplan_mj.nav.raycast import cone_cast, cone_offsets
 
@@ -534,10 +581,11 @@ def test_the_search_costs_only_the_readings_there_are_as_a_reading_by_reading_su
             for i in np.flatnonzero(np.isfinite(z)):
                 o = np.array([[px + math.cos(pth) * MOUNTS[i, 0] - math.sin(pth) * MOUNTS[i, 1],
                                py + math.sin(pth) * MOUNTS[i, 0] + math.cos(pth) * MOUNTS[i, 1]]])
-                r = cone_cast(lambda oo, aa: cast_rays(oo, aa, ROOM, 5.0), o, np.array([pth + MOUNTS[i, 2]]), cone)[0][0]
+                rr, face, hit = cone_cast(lambda oo, aa: cast_rays(oo, aa, ROOM, 5.0), o, np.array([pth + MOUNTS[i, 2]]), cone)
+                r, across = rr[0], abs(math.cos(hit[0]) if face[0] == 0 else math.sin(hit[0]))
                 if np.isfinite(r) and z[i] > 0:
                     want[c] += min((z[i] - r) ** 2, 0.1**2)
-                elif np.isfinite(r) != (z[i] > 0):
+                elif z[i] > 0 or (np.isfinite(r) and across > math.cos(math.radians(65.0))):  # a grazing miss: free
                     want[c] += 0.1**2
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
     assert want[0] < want[1] < want[2]
@@ -562,7 +610,7 @@ def test_heard_across_a_cone_a_reading_short_of_the_wall_is_not_used(cone_deg, s
     and moves nothing, though the pose's doubt (5 cm, 0.03 rad) widens its gate enough to
     pass it; as long a reading is a wall further off, and is used. One ray on the axis
     (cone 0, MobileSim's) keeps the gate alone."""
-    from gaplan_mj.nav.localisation import SHORT_SIGMAS
+    from gaplan_mj.nav.correction import SHORT_SIGMAS
     from gaplan_mj.nav.raycast import cone_offsets
 
     cone = cone_offsets(math.radians(cone_deg / 2.0))

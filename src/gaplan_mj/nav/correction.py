@@ -13,6 +13,11 @@ import numpy as np
 
 from .raycast import FACE_TOL_M, cone_plane_ranges, sonar_rays
 
+#: A chi-square gate at 1 degree of freedom: 3.5 sigma.
+GATE_CHI2 = 3.5**2
+#: Heard across a cone, an echo short of the map's range by more than this many of its
+#: own sigmas (noise, edge spread) is the beam model's "short" reading (2, not 3: README).
+SHORT_SIGMAS = 2.0
 #: The joint gate on a sweep's passing readings, by their count: chi-square at 99.9 %
 #: (k = 0..8 degrees of freedom; 0 and 1 unused, the single gate decides).
 JOINT_CHI2 = (0.0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12)
@@ -69,6 +74,33 @@ class Correction:
         miss = np.abs(z[idx] - turned_m)
         better = (miss < np.abs(z[idx] - r[idx])) & (miss <= 3.0 * (self.sonar_sigma_m + 0.01 * turned_m))
         return (other & better).any(axis=0)
+
+    def _gate(self, z: np.ndarray, rf: np.ndarray, ok: np.ndarray, spread: np.ndarray, Hp: np.ndarray):
+        """Each reading's own gate. ``z (8,)`` the readings, ``rf`` the map's ranges (0
+        where none), ``ok`` those that may be used, ``spread`` their edge spreads [m],
+        ``Hp (8, 3)`` their Jacobians. Returns the innovations ``nu``, the noise ``R``
+        (sonar and spread), the innovation variances ``Sd`` (each ``(8,)``), and masks:
+        the readings judged (``cand``), those that pass (``ok``), the "short" ones."""
+        nu = z - rf
+        sig = self.sonar_sigma_m + 0.01 * rf
+        R = sig * sig + spread * spread
+        # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
+        HPH = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1)
+        Sd = HPH + R
+        # At an edge the spread lets a reading off the far side pass the gate, but the
+        # face's Jacobian does not hold across the edge: the linear update would turn
+        # the pose by a share of its whole doubt to explain metres of innovation (the
+        # depot's front sonar, on a box the map lacks, read 1.8 m for 4.5 m and turned
+        # the pose 2.4 degrees, three times in a second). Only a reading of the main
+        # ray's face, by its noise alone, corrects; one the edge alone explains says
+        # nothing either way (not used, not judged).
+        passes = nu * nu <= GATE_CHI2 * Sd
+        cand = ok & ~(passes & (nu * nu > GATE_CHI2 * (HPH + sig * sig)))
+        ok = cand & passes
+        # across a cone an unmapped thing anywhere in the beam answers before the wall:
+        # a reading short of it is the beam model's "short" one, not the pose's error
+        short = cand & (nu < -SHORT_SIGMAS * np.sqrt(R)) if len(self.cone) > 1 else np.zeros(len(z), bool)
+        return nu, R, Sd, cand, ok & ~short, short
 
     def _correct(self, z: np.ndarray, idx: np.ndarray, nu: np.ndarray, Sd: np.ndarray, Hp: np.ndarray,
                  R: np.ndarray) -> int:

@@ -35,11 +35,6 @@ from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cone_cast, 
 from .correction import AMBIGUOUS_STEPS, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation, Sweep
 
-#: A chi-square gate at 1 degree of freedom: 3.5 sigma.
-GATE_CHI2 = 3.5**2
-#: Heard across a cone, an echo short of the map's range by more than this many of its
-#: own sigmas (noise, edge spread) is the beam model's "short" reading (2, not 3: README).
-SHORT_SIGMAS = 2.0
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
 #: A sweep with fewer readings the map explains than this says nothing about being lost.
@@ -313,17 +308,7 @@ class SonarEKF(Relocalisation, Correction):
                 self._keep(z, fired, ok, ok)
             return 0
         rf = np.where(seen, r, 0.0)
-        nu = z - rf
-        sig = self.sonar_sigma_m + 0.01 * rf
-        R = sig * sig + spread * spread
-        # the measurement only involves the pose: H = [Hp 0], so H P H' = Hp P[:3, :3] Hp'
-        Sd = ((Hp @ self.P[:3, :3]) * Hp).sum(axis=1) + R
-        cand = ok.copy()
-        ok &= nu * nu <= GATE_CHI2 * Sd
-        # across a cone an unmapped thing anywhere in the beam answers before the wall:
-        # a reading short of it is the beam model's "short" one, not the pose's error
-        short = cand & (nu < -SHORT_SIGMAS * np.sqrt(R)) if len(self.cone) > 1 else np.zeros(len(z), bool)
-        ok &= ~short
+        nu, R, Sd, cand, ok, short = self._gate(z, rf, ok, spread, Hp)
         if len(self.cone) > 1:
             self.explained_lead[ok] = (hit - (self.mu[2] + self.m[:, 2]))[ok]
         # echoes from nearer than any mapped wall (or where the map has none): something

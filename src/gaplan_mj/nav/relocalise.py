@@ -51,7 +51,12 @@ class Relocalisation:
     """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
     ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``
     (`Sweep` ticks), ``_boxes_near``, ``cone`` (the beam's ray offsets) and ``_index``
-    (the wall index, or None), which `cast_many` casts with."""
+    (the wall index, or None), which `cast_many` casts with, and ``n`` (the noise it
+    assumes: ``max_incidence_rad``)."""
+
+    @property
+    def _grazing_cos(self) -> float:
+        return math.cos(self.n.max_incidence_rad)
 
     def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0, well_short: bool = False) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
@@ -89,12 +94,17 @@ class Relocalisation:
             cb, sb = np.cos(bth), np.sin(bth)
             ox = bx + cb * mx - sb * my  # (C, F)
             oy = by + sb * mx + cb * my
-            r, _ = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth + ma).ravel(), boxes, compiled)
+            r, face, hit = self.cast_many(np.column_stack([ox.ravel(), oy.ravel()]), (bth + ma).ravel(), boxes, compiled)
             r = r.reshape(ox.shape)
             zz = np.broadcast_to(zf[None], r.shape)
             seen, echo = np.isfinite(r), zz > 0.0
             rr_ = np.where(seen, r, 0.0)
-            res = np.where(seen & echo, np.minimum((zz - rr_) ** 2, trunc), np.where(seen != echo, trunc, 0.0))
+            # a wall met at grazing incidence reflects the pulse away as often as not (the
+            # specular miss), and the filter does not use such rays: no echo from one
+            # costs nothing (eight misses by the two left sonars along s2's wall, each
+            # at the truncation, once failed the true pose)
+            grazing = np.abs(np.where(face == 0, np.cos(hit), np.sin(hit))).reshape(r.shape) <= self._grazing_cos
+            res = np.where(seen & echo, np.minimum((zz - rr_) ** 2, trunc), np.where((seen != echo) & ~(seen & grazing), trunc, 0.0))
             if short_weight != 1.0:
                 # an echo nearer than the map's wall, or where the map has none, may be
                 # something the map does not hold; one from beyond a wall cannot be
@@ -105,7 +115,8 @@ class Relocalisation:
 
     def cast_many(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_near: np.ndarray,
                   compiled: bool | None = None):
-        """First hits ``(range, face)`` of many rays from near the estimate: through the
+        """First hits ``(range, face, heading of the ray across the cone that met it)``
+        of many rays from near the estimate: through the
         wall index on a big map (each ray against its own buckets' boxes), else against
         ``boxes_near`` (`_boxes_near` of the estimate); by the compiled caster if
         ``compiled`` (None: by their count). The same values every way. Each ray is a
@@ -113,8 +124,8 @@ class Relocalisation:
         rmax = self.rmax
         if self._index is not None:
             index = self._index
-            return cone_cast(lambda o, a: index.cast_each(o, a, rmax, compiled), origins_xy_m, angles_rad, self.cone)[:2]
-        return cone_cast(lambda o, a: cast_rays_many(o, a, boxes_near, rmax, compiled), origins_xy_m, angles_rad, self.cone)[:2]
+            return cone_cast(lambda o, a: index.cast_each(o, a, rmax, compiled), origins_xy_m, angles_rad, self.cone)
+        return cone_cast(lambda o, a: cast_rays_many(o, a, boxes_near, rmax, compiled), origins_xy_m, angles_rad, self.cone)
 
     def _newest_holding(self, n_sweeps: int) -> tuple[int, int]:
         """``(k, readings)``: the stored sweeps from ``k`` on are the fewest newest that
@@ -161,23 +172,17 @@ class Relocalisation:
         that was tracking when it stopped, the pose it has is confirmed if it explains
         the sweeps with echoes nearer than the map says costing only that share (a
         robot held up by something the map does not hold sees it in most of its front
-        sonars). With ``well_short``, only the echoes `sweep_cost` calls well short are
-        forgiven: for a filter that was lost, whose pose may be a dm off towards a wall."""
+        sonars), or a step of the fine grid from it is (`_confirm_where_stopped`). With
+        ``well_short``, only the echoes `sweep_cost` calls well short are forgiven: for a
+        filter that was lost, whose pose may be a dm off towards a wall."""
         if self._readings_stored() < RELOC_SWEEPS * len(self.m):
             return False
         here = np.array(self.pose)
-
-        def grid(half_m, half_rad, step):
-            g = np.arange(-round(half_m / step), round(half_m / step) + 1) * step
-            gt = np.arange(-round(half_rad / step), round(half_rad / step) + 1) * step
-            DX, DY, DT = np.meshgrid(g, g, gt, indexing="ij")
-            return np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
-
-        coarse = here + grid(reach_m, reach_rad, 0.1)
+        coarse = here + _grid(reach_m, reach_rad, 0.1)
         # at 0.1 m and 0.1 rad the true basin can score worse than a wrong place (its
         # residuals hit the truncation): refine the best few, then choose
         seeds = coarse[np.argsort(self.sweep_cost(coarse), kind="stable")[:RELOC_SEEDS]]
-        fine = (seeds[:, None, :] + grid(0.075, 0.075, 0.025)[None]).reshape(-1, 3)
+        fine = (seeds[:, None, :] + _grid(0.075, 0.075, 0.025)[None]).reshape(-1, 3)
         best = fine[int(np.argmin(self.sweep_cost(fine)))]
         c_best, c_here = self.sweep_cost(np.stack([best, here]))
         self.lost_ticks = 0
@@ -185,22 +190,8 @@ class Relocalisation:
         n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)  # nan > 0 is False
         per_ray = max(RELOC_GOOD_M, RELOC_GOOD_SIGMAS * self.sonar_sigma_m)
         good = n_rays * per_ray**2 + 4 * RELOC_TRUNCATE_M**2  # four outliers
-        if short_weight != 1.0:
-            # a filter stopped by something the map does not hold: where it is explains
-            # every echo but the nearer ones. The search is not asked, as it would
-            # "explain" the obstacle by a wall somewhere else. A filter that was lost is
-            # let off a step of the fine grid (7.5 cm, 0.075 rad): it lost itself by
-            # as much (one short echo off an unmapped box, taken at 2 sigma, turned the
-            # depot's estimate 0.09 rad), and only well-short echoes being forgiven, so
-            # short a step cannot make an echo forgiven
-            near = here[None] + grid(0.075, 0.075, 0.025) if well_short else here[None]
-            c_near = self.sweep_cost(near, short_weight, well_short)
-            k = int(np.argmin(c_near))
-            if c_near[k] <= good:
-                self.mu[:3] = near[k]
-                self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
-                self.lost_for = 0
-                return True
+        if short_weight != 1.0 and self._confirm_where_stopped(here, good, short_weight, well_short):
+            return True
         if c_here <= good and c_best > 0.25 * c_here:
             # where the filter is already explains the sweeps (it was rejecting them for
             # its tight gate, e.g. pressed against a wall): it is not lost
@@ -227,3 +218,40 @@ class Relocalisation:
         self.lost_for = 0
         self._sweeps.clear()
         return True
+
+    def _confirm_where_stopped(self, here: np.ndarray, good: float, short_weight: float, well_short: bool) -> bool:
+        """For a filter stopped by something the map does not hold: whether the pose it
+        has (or a step of the fine grid from it) explains the sweeps within ``good``
+        with the nearer echoes costing ``short_weight`` (`relocalise`); if so the filter
+        moves there, a little wider, and is no longer lost."""
+        # where it is explains every echo but the nearer ones. The search is not asked,
+        # as it would "explain" the obstacle by a wall somewhere else. A filter that was
+        # lost is let off a step of the fine grid (7.5 cm, 0.075 rad): it lost itself by
+        # as much (one short echo off an unmapped box, taken at 2 sigma, turned the
+        # depot's estimate 0.09 rad), and only well-short echoes being forgiven, so
+        # short a step cannot make an echo forgiven
+        near = here[None] + _grid(0.075, 0.075, 0.025) if well_short else here[None]
+        c_near = self.sweep_cost(near, short_weight, well_short)
+        if not well_short and c_near[0] > good:
+            # nor is one that was tracking held to its last few degrees: stopped by a
+            # box in an open hall (ten echoes, the front sonars distrusted), the depot's
+            # estimate 3 degrees off explained nothing at 4-5 m, and the run ended "not
+            # found" where a step of the fine grid explained all
+            near = here[None] + _grid(0.075, 0.075, 0.025)
+            c_near = self.sweep_cost(near, short_weight, well_short)
+        k = int(np.argmin(c_near))
+        if c_near[k] > good:
+            return False
+        self.mu[:3] = near[k]
+        self.P[:3, :3] += np.diag([0.02**2, 0.02**2, 0.02**2])
+        self.lost_for = 0
+        return True
+
+
+def _grid(half_m: float, half_rad: float, step: float) -> np.ndarray:
+    """``(n, 3)`` offsets ``(dx [m], dy [m], dtheta [rad])`` on a grid of ``step`` within
+    the halves given (both ends in)."""
+    g = np.arange(-round(half_m / step), round(half_m / step) + 1) * step
+    gt = np.arange(-round(half_rad / step), round(half_rad / step) + 1) * step
+    DX, DY, DT = np.meshgrid(g, g, gt, indexing="ij")
+    return np.column_stack([DX.ravel(), DY.ravel(), DT.ravel()])
