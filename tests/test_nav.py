@@ -310,3 +310,46 @@ def test_room_to_turn_and_to_back_up_by_hand():
     leads[2] = 0.0  # the wall was met on the axis
     g.cap(z, 0.0, leads_rad=leads)
     assert g.room_m(0.175, 0.1395, 0.189)[0] == pytest.approx(0.16 + 0.05 - 0.189, abs=1e-12)
+
+
+class RelocalisingStub(StubEstimator):
+    """An estimator whose filter relocalises while the robot stands: its stored sweeps
+    hold five sweeps' worth of readings ``rest_s`` after the stop (t = 1 s) or the last
+    move, whichever came later."""
+
+    can_relocalise = True
+
+    def __init__(self, pose, rest_s: float):
+        super().__init__(pose)
+        self.relocalisations, self.rest_s, self.moved_at, self.now, self.checked = 0, rest_s, 1.0, 0.0, []
+
+    def sweeps_at_rest(self) -> bool:
+        return self.now - self.moved_at >= self.rest_s
+
+    def relocalise_wide(self, was_tracking: bool):
+        self.checked.append(self.now)
+        return self.sweeps_at_rest(), False  # on too few sweeps the search finds nothing
+
+
+def test_a_relocalisation_while_standing_restarts_the_wait_for_sweeps_at_rest():
+    """Stopped at t = 1 s, the filter relocalises at 2 s (and drops its sweeps, which
+    take 1.6 s to fill again). The wait for sweeps at rest (`REST_SWEEPS_WAIT_S`) counts
+    from the move, not from the stop: the check comes at 3.6 s, on a full store, and
+    replans; counted from the stop it came at 3.5 s on too few and ended the run."""
+    from gaplan_mj.nav.supervisor import REST_SWEEPS_WAIT_S
+
+    assert 1.6 < REST_SWEEPS_WAIT_S and 1.0 + REST_SWEEPS_WAIT_S < 2.0 + 1.6
+    sup = Supervisor(ControllerConfig(max_replans=3, rotate_first=False), (3.0, 0.0), 0.025, 0.02, LIM,
+                     lambda pose, *seen: np.column_stack([np.linspace(pose[0], 3.0, 50), np.zeros(50)]))
+    sup.follow(straight())
+    est = RelocalisingStub((1.0, 0.0, 0.0), rest_s=1.6)
+    sup.stop(event("left_path", 1.0, crosstrack_m=0.4, limit_m=0.3))
+    assert sup.settle(1.0, 0.002, 1.0, 1.0, est, 1.0, lambda: None)  # still rolling
+    for k in range(int(round(4.0 / 0.002))):  # 1.0 .. 5.0 s at rest
+        est.now = t = 1.0 + 0.002 * (k + 1)
+        if abs(t - 2.0) < 1e-9:
+            est.relocalisations, est.moved_at = 1, t
+        assert sup.settle(t, 0.002, 0.0, 0.0, est, 1.0, lambda: None), sup.events[-1]
+        if est.checked:
+            break
+    assert est.checked == [pytest.approx(3.6, abs=0.003)] and len(sup.replans) == 1 and sup.events[-1].kind == "replanned"

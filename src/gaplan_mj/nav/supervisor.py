@@ -98,6 +98,7 @@ class Supervisor:
         self.n_replans = 0  # asked for, found or not
         self._held_by_guard = False  # the last stop was the guard's: its replan marks what the sonars saw
         self._still_since = 0.0
+        self._relocs_seen: int | None = None  # the estimator's relocalisations at the last check at rest
         self._end_rest_since = 0.0
         self.follower: Follower
         self.truth: PathTracker
@@ -184,6 +185,12 @@ class Supervisor:
         if est.can_relocalise and self.lost != "scales":
             # before planning from where it believes it is, the robot checks that belief
             # against sweeps taken at rest, searching 1 m and any heading
+            if self._relocs_seen is not None and est.relocalisations != self._relocs_seen:
+                # the filter relocalised while the robot stood, and dropped the sweeps it
+                # had: the wait for sweeps at rest begins again (s2 thrown, the check
+                # came 1 s after such a move, on too few readings, and ended the run)
+                self._still_since = t
+            self._relocs_seen = est.relocalisations
             if not est.sweeps_at_rest() and t - self._still_since < REST_SWEEPS_WAIT_S:
                 return True  # let the sweeps of the robot at rest come in
             found, moved = est.relocalise_wide(was_tracking=self.lost is None)
