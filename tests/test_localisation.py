@@ -327,6 +327,28 @@ def test_relocalisation_does_not_move_on_a_handful_of_echoes():
         loc.RELOC_MIN_RAYS = keep
 
 
+def test_the_stored_sweeps_are_placed_by_the_odometry_not_by_the_estimates_jumps():
+    """A robot standing at the truth while its filter, lost, jumps about (0.2 m and 0.2
+    rad between sweeps, as wrong corrections moved s3's kidnapped estimate 0.39 m at
+    rest): the sweeps stand where the odometry says they were taken, all at one place,
+    so at the truth they cost nothing; placed by the estimate's jumps they would be
+    strewn over half a metre. The odometry's pose is integrated by hand: 0.1 m
+    straight on, then a turn in place of 0.02 m of wheel travel either way."""
+    truth = (1.2, 0.9, 0.3)
+    ekf = SonarEKF(truth, MOUNTS, ROOM, TRACK_M)
+    z = sweep(truth)
+    for k, jump in enumerate([(0.2, 0.0, 0.2), (-0.2, 0.2, -0.2), (0.1, -0.2, 0.2), (0.0, 0.1, -0.1)]):
+        ekf.predict(0.0, 0.0)
+        ekf.mu[:3] += jump
+        ekf.update(z)
+    assert len(ekf._sweeps) == 4 and ekf.sweep_cost(np.array([truth]))[0] == 0.0
+    assert ekf.dead_reckoned == pytest.approx(truth, abs=1e-15)
+    ekf.predict(0.1, 0.1)
+    assert ekf.dead_reckoned == pytest.approx((1.2 + 0.1 * math.cos(0.3), 0.9 + 0.1 * math.sin(0.3), 0.3), abs=1e-12)
+    ekf.predict(-0.01, 0.01)
+    assert ekf.dead_reckoned[2] == pytest.approx(0.3 + 0.02 / TRACK_M, abs=1e-12)
+
+
 def test_a_miss_where_the_map_is_met_at_grazing_incidence_costs_nothing():
     """A wall along y = 1 m: the sonar 15 degrees off the heading meets it at 75 degrees
     of incidence, 3.75 m off, the one at 41 degrees at 49. A smooth face met so obliquely

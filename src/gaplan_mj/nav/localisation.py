@@ -128,6 +128,10 @@ class SonarEKF(Relocalisation, Correction):
         self.explained_lead = np.full(len(self.m), np.nan)
         # the last few sweeps with the pose estimate they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
+        #: The pose by the odometry alone since the start [m, m, rad] (the learnt wheel
+        #: scales, no corrections): the stored sweeps are placed by its motion, which a
+        #: lost filter's jumps do not disturb.
+        self.dead_reckoned = (float(pose[0]), float(pose[1]), float(pose[2]))
         #: ``(expected, passed, occluded)`` of the last 8 readings, for judging whether it is lost
         self._judged: list[tuple[bool, bool, bool]] = []
 
@@ -168,6 +172,8 @@ class SonarEKF(Relocalisation, Correction):
         self.mu[0] = x + ds * c
         self.mu[1] = y + ds * s
         self.mu[2] = th + dth
+        ox, oy, oth = self.dead_reckoned
+        self.dead_reckoned = (ox + ds * math.cos(oth + 0.5 * dth), oy + ds * math.sin(oth + 0.5 * dth), oth + dth)
         F = np.eye(5)
         F[0, 2], F[1, 2] = -ds * s, ds * c
 
@@ -370,7 +376,7 @@ class SonarEKF(Relocalisation, Correction):
         the wall (a person, a box), which says nothing of the pose: not expected while
         `JUDGE_MIN_READINGS` others pass (a kidnapped robot's few pass). "Well short" is
         beyond a pose error still corrected: sliding on ice reads walls a dm nearer."""
-        self._sweeps.append(Sweep(self.pose, z.copy()))
+        self._sweeps.append(Sweep(self.dead_reckoned, z.copy()))
         self._trim_sweeps()
         occ = np.zeros(len(z), bool) if occluded is None else occluded
         self._judged.extend(zip(cand[fired].tolist(), passed[fired].tolist(), occ[fired].tolist()))

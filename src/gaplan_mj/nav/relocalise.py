@@ -34,7 +34,8 @@ OCCLUDED_SHARE = 0.5
 
 
 class Sweep(tuple):
-    """One stored tick ``(pose, z)`` (it unpacks as that pair) with its count of readings,
+    """One stored tick ``(pose, z)`` (it unpacks as that pair; ``pose`` is the dead-
+    reckoned one the tick was taken at, not the estimate) with its count of readings,
     ``n``: the trimming runs every tick over some 40 of them, and counting each again
     was a numpy call apiece."""
 
@@ -48,7 +49,8 @@ class Sweep(tuple):
 
 
 class Relocalisation:
-    """Needs of its host: ``pose``, ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
+    """Needs of its host: ``pose``, ``dead_reckoned`` (the odometry's pose, which places
+    the stored sweeps), ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
     ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``
     (`Sweep` ticks), ``_boxes_near``, ``cone`` (the beam's ray offsets) and ``_index``
     (the wall index, or None), which `cast_many` casts with, and ``n`` (the noise it
@@ -61,11 +63,12 @@ class Relocalisation:
     def sweep_cost(self, poses: np.ndarray, short_weight: float = 1.0, well_short: bool = False) -> np.ndarray:
         """Truncated squared range residuals ``(C,)`` of the stored sweeps, were the robot
         now at each of ``poses (C, 3)``: each past sweep is placed by the odometry's
-        motion since it (dead reckoning is right over 0.1 s even when the pose is not).
+        motion since it (dead reckoning is right over 0.1 s even when the pose is not;
+        the estimate's own motion is not: a lost filter's corrections jump it).
         Echoes nearer than the map's wall, or where it has none, cost ``short_weight``
         of their residual; with ``well_short``, only those where it has none or that are
         `OCCLUDED_M` short and below `OCCLUDED_SHARE` of its range."""
-        cur = self.pose
+        cur = self.dead_reckoned
         c0, s0 = math.cos(cur[2]), math.sin(cur[2])
         rel = []
         for (px, py, pth), _ in self._sweeps:
