@@ -573,7 +573,7 @@ def test_the_search_costs_only_the_readings_there_are_as_a_reading_by_reading_su
     truncated at 0.1 m, an echo where the map has nothing or nothing where it has a wall
     costing the truncation (unless that wall is met at grazing incidence, beyond 65
     degrees: the specular miss); a transducer that did not fire costs nothing. The robot
-    stands still; each sweep is placed by the estimate's change since it."""
+    stands still; each sweep is placed by the odometry's change since it."""
     from gaplan_mj.nav.raycast import cone_cast, cone_offsets
 
     cone = cone_offsets(math.radians(cone_deg / 2.0))
@@ -592,11 +592,11 @@ def test_the_search_costs_only_the_readings_there_are_as_a_reading_by_reading_su
     got = ekf.sweep_cost(poses)
     stored = [(p, z) for p, z in ekf._sweeps]
     want = np.zeros(len(poses))
-    cx, cy, cth = ekf.pose
+    cx, cy, cth = ekf.dead_reckoned
     for c, (ax, ay, ath) in enumerate(poses):
         for (qx, qy, qth), z in stored:
-            # a stored sweep is placed where the candidate is, moved as the estimate
-            # moved since it (here only the corrections' steps)
+            # a stored sweep is placed where the candidate is, moved as the odometry
+            # moved since it (here not at all: the corrections' steps do not count)
             dx, dy = qx - cx, qy - cy
             rx, ry = math.cos(cth) * dx + math.sin(cth) * dy, -math.sin(cth) * dx + math.cos(cth) * dy
             px, py, pth = ax + math.cos(ath) * rx - math.sin(ath) * ry, ay + math.sin(ath) * rx + math.cos(ath) * ry, ath + qth - cth
