@@ -116,7 +116,6 @@ def test_wide_search_at_rest_finds_any_heading():
     for _ in range(5):
         ekf.predict(0.0, 0.0)
         ekf._sweeps.append(Sweep(ekf.pose, sweep(truth)))
-    assert ekf.sweeps_at_rest(5)
     assert ekf.relocalise(1.0, math.pi)
     assert np.allclose(ekf.pose, truth, atol=0.03)
 

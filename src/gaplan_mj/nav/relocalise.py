@@ -156,15 +156,6 @@ class Relocalisation:
         keep = ~self.distrusted
         return keep if 2 * int(keep.sum()) >= len(keep) else np.ones(len(keep), bool)
 
-    def sweeps_at_rest(self, n: int) -> bool:
-        """Whether the newest stored ticks holding the last ``n`` sweeps' worth of readings
-        were taken without moving (2 mm, 2 mrad)."""
-        k, have = self._newest_holding(n)
-        if have < n * len(self.m):
-            return False
-        p = np.array([q for q, _ in self._sweeps[k:]])
-        return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
-
     def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0,
                    well_short: bool = False) -> bool:
         """Search poses within ``reach`` of the estimate for the one that best explains
