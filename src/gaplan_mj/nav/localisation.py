@@ -126,7 +126,7 @@ class SonarEKF(Relocalisation, Correction):
         #: explains its last reading lies (it passed its gate); nan: unexplained, or one
         #: ray is cast (the prediction cannot tell where in the beam an echo came from).
         self.explained_lead = np.full(len(self.m), np.nan)
-        # the last few sweeps with the pose estimate they were taken at, for relocalising
+        # the last few sweeps with the dead-reckoned pose they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
         #: The pose by the odometry alone since the start [m, m, rad] (the learnt wheel
         #: scales, no corrections): the stored sweeps are placed by its motion, which a
