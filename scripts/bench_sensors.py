@@ -3,6 +3,7 @@ errand reached, collisions, tracking and pose error.
 
     python scripts/bench_sensors.py [--seeds 5] [--out docs/results/bench_sensors.json]
     python scripts/bench_sensors.py --set robot.sensors.sonar_cone_deg=30 --out F   # the beam heard across
+    python scripts/bench_sensors.py --first-seed 10 --seeds 10 --out F          # held-out sensor streams 10-19
 
 Ideal sensors (``robot.sensors.ideal: true``) fire all eight sonars every tick, exactly,
 with the true yaw rate; the realistic defaults fire one transducer every 40 ms with
@@ -41,6 +42,7 @@ def outcome(line: dict, overrides: list[str]) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--first-seed", type=int, default=0, help="the realistic rows' first sensor stream (held-out checks)")
     ap.add_argument("--scenarios", default="s1,s2,s3,depot_30m")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=OUT)
@@ -55,12 +57,12 @@ def main() -> int:
             if "ideal" in kinds:
                 cases.append((scen, err, "ideal", [["robot.sensors.ideal=true", *extra]]))
             if "realistic" in kinds:
-                cases.append((scen, err, "realistic", [[f"robot.sensors.seed={k}", *extra] for k in range(a.seeds)]))
+                cases.append((scen, err, "realistic", [[f"robot.sensors.seed={k}", *extra] for k in range(a.first_seed, a.first_seed + a.seeds)]))
     # every run is a trial of the sweep engine (the CLI's run, seeded by its scenario)
     runs = [(ROOT / "scenarios" / f"{scen}.yaml", ov) for scen, _, _, ovs in cases for ov in ovs]
     lines = iter(run_all(runs, a.workers))
     results = [[outcome(next(lines), ov) for ov in ovs] for _, _, _, ovs in cases]
-    doc: dict = {"seeds": a.seeds, "overrides": a.set, "rows": []}
+    doc: dict = {"seeds": a.seeds, "first_seed": a.first_seed, "overrides": a.set, "rows": []}
     print("| scenario | map error | sensors | reached | with a collision | reach time (median) | max crosstrack | rms crosstrack (median) | max pose error |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for (scen, err, sensors, _), rows in zip(cases, results):
