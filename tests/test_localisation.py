@@ -116,6 +116,7 @@ def test_wide_search_at_rest_finds_any_heading():
     for _ in range(5):
         ekf.predict(0.0, 0.0)
         ekf._sweeps.append(Sweep(ekf.pose, sweep(truth)))
+    assert ekf.settled_at_rest(5)
     assert ekf.relocalise(1.0, math.pi)
     assert np.allclose(ekf.pose, truth, atol=0.03)
 
@@ -342,6 +343,7 @@ def test_the_stored_sweeps_are_placed_by_the_odometry_not_by_the_estimates_jumps
         ekf.update(z)
     assert len(ekf._sweeps) == 4 and ekf.sweep_cost(np.array([truth]))[0] == 0.0
     assert ekf.dead_reckoned == pytest.approx(truth, abs=1e-15)
+    assert not ekf.settled_at_rest(4)  # the robot stood, but the belief did not
     ekf.predict(0.1, 0.1)
     assert ekf.dead_reckoned == pytest.approx((1.2 + 0.1 * math.cos(0.3), 0.9 + 0.1 * math.sin(0.3), 0.3), abs=1e-12)
     ekf.predict(-0.01, 0.01)

@@ -313,9 +313,10 @@ def test_room_to_turn_and_to_back_up_by_hand():
 
 
 class RelocalisingStub(StubEstimator):
-    """An estimator whose filter relocalises while the robot stands: its search at rest
-    finds where it is once its stored sweeps hold five sweeps' worth of readings,
-    ``rest_s`` after the stop (t = 1 s) or the last move, whichever came later."""
+    """An estimator whose filter relocalises while the robot stands: its estimate has
+    settled over stored sweeps holding five sweeps' worth of readings ``rest_s`` after
+    the stop (t = 1 s) or the last move, whichever came later, and its search at rest
+    finds where it is only then."""
 
     can_relocalise = True
 
@@ -323,17 +324,19 @@ class RelocalisingStub(StubEstimator):
         super().__init__(pose)
         self.relocalisations, self.rest_s, self.moved_at, self.now, self.checked = 0, rest_s, 1.0, 0.0, []
 
+    def settled_at_rest(self) -> bool:
+        return self.now - self.moved_at >= self.rest_s
+
     def relocalise_wide(self, was_tracking: bool):
         self.checked.append(self.now)
-        return self.now - self.moved_at >= self.rest_s, False  # on too few sweeps the search finds nothing
+        return self.settled_at_rest(), False  # on too few sweeps the search finds nothing
 
 
 def test_a_relocalisation_while_standing_restarts_the_wait_at_rest():
     """Stopped at t = 1 s, the filter relocalises at 2 s (and drops its sweeps, which
-    take 1.6 s to fill again). The robot looks `REST_SWEEPS_WAIT_S` at rest before it
-    checks and replans, counted from the move, not from the stop: the check comes at
-    4.5 s, on a full store, and it replans; counted from the stop it came at 3.5 s on
-    too few and ended the run."""
+    take 1.6 s to fill again). The wait at rest (at most `REST_SWEEPS_WAIT_S`) counts from
+    the move, not from the stop: the check comes at 3.6 s, on a full store, and it
+    replans; counted from the stop it came at 3.5 s on too few and ended the run."""
     from gaplan_mj.nav.supervisor import REST_SWEEPS_WAIT_S
 
     assert 1.6 < REST_SWEEPS_WAIT_S and 1.0 + REST_SWEEPS_WAIT_S < 2.0 + 1.6
@@ -350,5 +353,5 @@ def test_a_relocalisation_while_standing_restarts_the_wait_at_rest():
         assert sup.settle(t, 0.002, 0.0, 0.0, est, 1.0, lambda: None), sup.events[-1]
         if est.checked:
             break
-    assert est.checked == [pytest.approx(2.0 + REST_SWEEPS_WAIT_S, abs=0.003)]
+    assert est.checked == [pytest.approx(3.6, abs=0.003)]
     assert len(sup.replans) == 1 and sup.events[-1].kind == "replanned"

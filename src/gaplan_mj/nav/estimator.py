@@ -16,8 +16,10 @@ from .raycast import boxes_within, cast_rays, cone_cast, sonar_rays
 
 #: Echoes of what the map does not hold are kept this long for a replan [s].
 UNMAPPED_WINDOW_S = 4.0
-#: Stopped, at rest, the robot searches this far ([m], [rad]) ...
+#: Stopped, at rest, the robot searches this far ([m], [rad]), once its estimate has
+#: settled over this many sweeps' worth of readings ...
 RELOC_WIDE = (1.0, math.pi)
+RELOC_WIDE_SWEEPS = 5
 #: ... where an echo nearer than the map says costs this share (it may be of something
 #: the map does not hold, like what stopped the robot): any nearer echo if the filter
 #: was tracking when the robot stopped; one well short of the wall if it was lost.
@@ -171,6 +173,9 @@ class PoseEstimator:
     @property
     def can_relocalise(self) -> bool:
         return self.ekf is not None
+
+    def settled_at_rest(self, n: int = RELOC_WIDE_SWEEPS) -> bool:
+        return self.ekf is not None and self.ekf.settled_at_rest(n)
 
     def relocalise_wide(self, was_tracking: bool) -> tuple[bool, bool]:
         """Search 1 m and any heading with the sweeps taken at rest: ``(found, moved)``.

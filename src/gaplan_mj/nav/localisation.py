@@ -376,7 +376,7 @@ class SonarEKF(Relocalisation, Correction):
         the wall (a person, a box), which says nothing of the pose: not expected while
         `JUDGE_MIN_READINGS` others pass (a kidnapped robot's few pass). "Well short" is
         beyond a pose error still corrected: sliding on ice reads walls a dm nearer."""
-        self._sweeps.append(Sweep(self.dead_reckoned, z.copy()))
+        self._sweeps.append(Sweep(self.dead_reckoned, z.copy(), self.pose))
         self._trim_sweeps()
         occ = np.zeros(len(z), bool) if occluded is None else occluded
         self._judged.extend(zip(cand[fired].tolist(), passed[fired].tolist(), occ[fired].tolist()))

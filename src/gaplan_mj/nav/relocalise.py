@@ -35,17 +35,19 @@ OCCLUDED_SHARE = 0.5
 
 class Sweep(tuple):
     """One stored tick ``(pose, z)`` (it unpacks as that pair; ``pose`` is the dead-
-    reckoned one the tick was taken at, not the estimate) with its count of readings,
-    ``n``: the trimming runs every tick over some 40 of them, and counting each again
-    was a numpy call apiece."""
+    reckoned one the tick was taken at, which places it) with its count of readings,
+    ``n`` (the trimming runs every tick over some 40 of them, and counting each again
+    was a numpy call apiece), and the ``estimate`` then (``pose`` if not given), by
+    which the filter's belief is judged settled."""
 
-    def __new__(cls, pose, z: np.ndarray):
+    def __new__(cls, pose, z: np.ndarray, estimate=None):
         self = super().__new__(cls, (pose, z))
         self.n = int(np.isfinite(z).sum())
+        self.estimate = pose if estimate is None else estimate
         return self
 
     def __getnewargs__(self):  # copy and pickle make it as it was made
-        return tuple(self)
+        return (self[0], self[1], self.estimate)
 
 
 class Relocalisation:
@@ -155,6 +157,16 @@ class Relocalisation:
         is lost, not looking at obstacles."""
         keep = ~self.distrusted
         return keep if 2 * int(keep.sum()) >= len(keep) else np.ones(len(keep), bool)
+
+    def settled_at_rest(self, n: int) -> bool:
+        """Whether the newest stored ticks holding the last ``n`` sweeps' worth of readings
+        were taken without the estimate moving (2 mm, 2 mrad): the robot stood and the
+        filter's corrections have settled."""
+        k, have = self._newest_holding(n)
+        if have < n * len(self.m):
+            return False
+        p = np.array([sw.estimate for sw in self._sweeps[k:]])
+        return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
 
     def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0,
                    well_short: bool = False) -> bool:

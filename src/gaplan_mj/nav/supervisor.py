@@ -26,10 +26,10 @@ from .obstacle_layer import ObstacleLayer
 #: At rest this long at the path's end but outside the goal tolerance, the robot
 #: turns to the goal and creeps onto it [s].
 DOCK_AFTER_S = 0.5
-#: Seconds the robot looks at rest before it checks its belief and replans: the five
-#: sweeps' worth of readings the check matches (1.6 s when one transducer fires every
-#: 40 ms) and, for the obstacle layer, some eight readings of each front sonar of what
-#: held it up (a replan on fewer marks ran s1's new path into the box's unseen corner).
+#: Seconds at most the robot waits at rest for its estimate to settle over the sweeps
+#: it relocalises with (five sweeps' worth of readings, 1.6 s when one transducer fires
+#: every 40 ms); one at a time, the corrections seldom settle sooner, and what the
+#: obstacle layer marks of what held the robot up comes in meanwhile.
 REST_SWEEPS_WAIT_S = 2.5
 #: Turning in place onto a goal's heading: gain [1/s] and the least rate [rad/s] (the
 #: wheels' PI does not move the robot below a few hundredths).
@@ -193,7 +193,7 @@ class Supervisor:
                 # such a move, on too few readings, and ended the run)
                 self._still_since = t
             self._relocs_seen = est.relocalisations
-            if t - self._still_since < REST_SWEEPS_WAIT_S:
+            if not est.settled_at_rest() and t - self._still_since < REST_SWEEPS_WAIT_S:
                 return True  # let the sweeps of the robot at rest come in
             found, moved = est.relocalise_wide(was_tracking=self.lost is None)
             if not found:
