@@ -173,7 +173,8 @@ class SonarEKF(Relocalisation, Correction):
         self.mu[1] = y + ds * s
         self.mu[2] = th + dth
         ox, oy, oth = self.dead_reckoned
-        self.dead_reckoned = (ox + ds * math.cos(oth + 0.5 * dth), oy + ds * math.sin(oth + 0.5 * dth), oth + dth)
+        omid = oth + 0.5 * dth
+        self.dead_reckoned = (ox + ds * math.cos(omid), oy + ds * math.sin(omid), oth + dth)
         F = np.eye(5)
         F[0, 2], F[1, 2] = -ds * s, ds * c
 

@@ -165,18 +165,23 @@ def _compiled():
     return raycast_jit
 
 
+def _kernel_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray):
+    """The compiled kernels' ray arguments ``ox, oy, cos, sin`` (contiguous ``(k,)``
+    each; numpy's cosines, as `cast_rays` takes) and their outputs ``range, face``."""
+    o = np.ascontiguousarray(origins_xy_m, float)
+    k = len(angles_rad)
+    return (o[:, 0].copy(), o[:, 1].copy(), np.cos(angles_rad), np.sin(angles_rad)), (np.empty(k), np.empty(k, np.int64))
+
+
 def cast_rays_many(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np.ndarray, max_range_m: float,
                    compiled: bool | None = None):
     """`cast_rays`, the same floats, for many rays: compiled (a pass over the boxes per
     ray, without numpy's rays x boxes arrays) if ``compiled``, or by default when there
     are at least `COMPILED_MIN_RAYS` (a caller casting a big batch in parts says so)."""
-    k = len(angles_rad)
-    if not compiled_for(k, compiled) or len(boxes_xyxy_m) == 0:
+    if not compiled_for(len(angles_rad), compiled) or len(boxes_xyxy_m) == 0:
         return cast_rays(origins_xy_m, angles_rad, boxes_xyxy_m, max_range_m)
-    o = np.ascontiguousarray(origins_xy_m, float)
-    r, f = np.empty(k), np.empty(k, np.int64)
-    _compiled().cast_all(o[:, 0].copy(), o[:, 1].copy(), np.cos(angles_rad), np.sin(angles_rad),
-                         np.ascontiguousarray(boxes_xyxy_m, float), float(max_range_m), r, f)
+    rays, (r, f) = _kernel_rays(origins_xy_m, angles_rad)
+    _compiled().cast_all(*rays, np.ascontiguousarray(boxes_xyxy_m, float), float(max_range_m), r, f)
     return r, f
 
 
@@ -225,13 +230,18 @@ class WallIndex:
     def _samples(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
         """Bucket of every sample ``(k, S)`` of the rays (-1 off the grid), whether it
         is on the grid, and the rays' direction cosines and sines ``(k,)``."""
-        t = np.arange(0.0, max_range_m + self.step_m, self.step_m)
+        t = self._sample_ranges(max_range_m)
         c, s = np.cos(angles_rad), np.sin(angles_rad)
         ny, nx = self.shape
         ix = np.floor((origins_xy_m[:, 0:1] + c[:, None] * t - self.lo[0]) / self.cell_m).astype(np.intp)
         iy = np.floor((origins_xy_m[:, 1:2] + s[:, None] * t - self.lo[1]) / self.cell_m).astype(np.intp)
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
         return np.where(inside, iy * nx + ix, -1), inside, c, s
+
+    def _sample_ranges(self, max_range_m: float) -> np.ndarray:
+        """``(S,)`` [m] where along each ray its buckets are looked up: every `step_m`
+        from the origin to past ``max_range_m`` (numpy's and the compiled cast alike)."""
+        return np.arange(0.0, max_range_m + self.step_m, self.step_m)
 
     def candidates(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float) -> np.ndarray:
         """Sorted indices of the boxes in the buckets the rays ``(k, 2)``, ``(k,)`` cross."""
@@ -286,15 +296,11 @@ class WallIndex:
     def _cast_each_compiled(self, origins_xy_m: np.ndarray, angles_rad: np.ndarray, max_range_m: float):
         """`cast_each` by the compiled kernel: the same samples along each ray (those
         of `_samples`), buckets and slab test, one ray at a time."""
-        k = len(angles_rad)
-        o = np.ascontiguousarray(origins_xy_m, float)
-        r, f = np.empty(k), np.empty(k, np.int64)
+        rays, (r, f) = _kernel_rays(origins_xy_m, angles_rad)
         ny, nx = self.shape
-        n_samples = len(np.arange(0.0, max_range_m + self.step_m, self.step_m))
-        _compiled().cast_buckets(o[:, 0].copy(), o[:, 1].copy(), np.cos(angles_rad), np.sin(angles_rad), n_samples,
-                                 self.step_m, float(self.lo[0]), float(self.lo[1]), self.cell_m, nx, ny,
-                                 np.asarray(self._start, np.int64), np.asarray(self._members, np.int64), self.boxes,
-                                 float(max_range_m), r, f)
+        _compiled().cast_buckets(*rays, len(self._sample_ranges(max_range_m)), self.step_m, float(self.lo[0]),
+                                 float(self.lo[1]), self.cell_m, nx, ny, np.asarray(self._start, np.int64),
+                                 np.asarray(self._members, np.int64), self.boxes, float(max_range_m), r, f)
         return r, f
 
 
