@@ -159,3 +159,14 @@ def test_the_truths_tracker_finds_a_path_that_doubles_back():
     for p in ((0.5, 0.05), (1.2, -0.03)):
         a, b = PathTracker(prof), PathTracker(prof, reacquire_m=TRUTH_REACQUIRE_M)
         assert a.locate(*p) == b.locate(*p)
+
+
+def test_docking_stands_within_its_arrival_distance():
+    """The creep onto the goal stands within ``arrive_m``: nearer, the bearing to the goal
+    is the estimate's noise (s1 with the cone spun on the spot for 25 s, the goal 0-5 mm
+    off by its belief, never at rest to be called reached). Outside it, v = min(0.1,
+    0.8 d) cos(bearing) and w = 1.5 bearing, as before."""
+    ga = GoalApproach((0.0, 0.0), arrive_m=0.0125)
+    assert ga.command((0.006, 0.009, 1.0)) == (0.0, 0.0)  # 1.08 cm: stands, whatever the bearing
+    v, w = ga.command((-0.02, 0.0, 0.5))  # 2 cm behind, facing 0.5 rad off
+    assert v == pytest.approx(0.8 * 0.02 * math.cos(0.5)) and w == pytest.approx(-1.5 * 0.5)

@@ -94,6 +94,35 @@ def test_guard_cap_by_hand_and_its_two_ways_of_being_held():
     assert g.judge(1.0, dt, 0.04, 0.2, True, False) is None  # already stopping
 
 
+def test_guard_waits_for_a_mover_but_not_for_good():
+    """Held still while something near moves (``waiting``), the guard does not count the
+    hold towards a replan, until it has held the robot still `GUARD_MAX_WAIT_S` in all:
+    then `GUARD_STUCK_S` more and it gives up (a way that stays blocked is planned
+    round; the depot's robot stood 100 s beside a box, far-wall noise read as a
+    person). A moment of not waiting in between does not restart the count; the cap
+    letting go does."""
+    from gaplan_mj.nav.guard import GUARD_MAX_WAIT_S
+
+    assert GUARD_MAX_WAIT_S == 10.0
+    g = SonarGuard(np.zeros((8, 3)), decel_mps2=0.75, replan_distance_m=0.3)
+    dt = 0.02
+    out = []
+    for k in range(int(round(20.0 / dt))):
+        t = (k + 1) * dt
+        waiting = abs(t - 5.0) > 0.5 * dt  # one sweep at 5 s sees nothing move
+        ev = g.judge(t, dt, 0.0, 0.0, False, False, waiting=waiting)
+        if ev is not None:
+            out.append(t)
+            break
+    assert out == [pytest.approx(GUARD_MAX_WAIT_S + GUARD_STUCK_S, abs=dt + 1e-9)]  # to a sweep
+    g.reset()
+    for k in range(int(round(9.0 / dt))):
+        assert g.judge(k * dt, dt, 0.0, 0.0, False, False, waiting=True) is None
+    assert g.judge(9.0, dt, 0.5, 0.0, False, False, waiting=True) is None  # the cap lets go
+    for k in range(int(round(9.0 / dt))):
+        assert g.judge(9.02 + k * dt, dt, 0.0, 0.0, False, False, waiting=True) is None
+
+
 def test_guard_remembers_a_near_echo_that_falls_between_the_rays():
     """A box 0.4 m out on sonar 2 (ARIA's 15 deg front-left); 0.32 s later, the robot
     0.1 m on, sonar 2's ray passes beside it and reads the wall 3 m off. The box's arc
@@ -211,6 +240,58 @@ def test_supervisor_reaches_or_docks_at_the_end():
     assert sup.events[-1].kind == "docking" and sup.events[-1]["distance_m"] == pytest.approx(math.hypot(0.02, 0.06))
 
 
+class SettlingStub(StubEstimator):
+    """A sonar filter whose estimate, standing at the path's end, settles ``rest_s``
+    after ``t0_s`` and meanwhile moves to ``pose_after`` at ``moves_at_s`` (if given)."""
+
+    can_relocalise = True
+
+    def __init__(self, pose, t0_s: float, rest_s: float, moves_at_s=None, pose_after=None):
+        super().__init__(pose)
+        self.t0, self.rest_s, self.moves_at, self.after, self.now = t0_s, rest_s, moves_at_s, pose_after, t0_s
+
+    def settled_at_rest(self, n: int = 5) -> bool:
+        return self.now - self.t0 >= self.rest_s
+
+
+def at_the_end(est, t0_s, t1_s):
+    """Stand at the end of a 3 m path from ``t0_s`` to ``t1_s`` (or until the run ends),
+    the estimate as ``est`` gives it. Returns the supervisor."""
+    sup = Supervisor(ControllerConfig(rotate_first=False), (3.0, 0.0), 0.025, 0.02, LIM)
+    sup.follow(straight())
+    sup.follower.ghost.i = sup.follower.ghost.n
+    for k in range(int(round((t1_s - t0_s) / 0.002)) + 1):
+        est.now = t = t0_s + 0.002 * k
+        if est.moves_at is not None and t >= est.moves_at:
+            est.pose = est.after
+        sup.command(est.pose, 0.002)
+        if not sup.settle(t, 0.002, 0.0, 0.0, est, 1.0, lambda: None):
+            break
+    return sup
+
+
+def test_on_the_goal_a_sonar_filter_is_let_settle_before_the_goal_is_called_reached():
+    """Stopped on the goal by its belief (1.5 cm off, inside the 2.5 cm the robot aims
+    at), the robot calls it reached once its filter has settled at rest (1.0 s), or at
+    the latest `GOAL_SETTLE_MAX_S` after it stopped; the estimate moving to 3.5 cm off
+    meanwhile (what the walls say once every transducer reads at rest), it docks
+    `DOCK_AFTER_S` later instead. Without a filter it is reached at once."""
+    from gaplan_mj.nav.supervisor import GOAL_SETTLE_MAX_S
+
+    assert GOAL_SETTLE_MAX_S == 2.5
+    sup = at_the_end(SettlingStub((2.985, 0.0, 0.0), 5.0, 1.0), 5.0, 10.0)
+    assert sup.status == "reached" and sup.reached_at_s == pytest.approx(6.002)
+    sup = at_the_end(SettlingStub((2.985, 0.0, 0.0), 5.0, 9.0), 5.0, 10.0)
+    assert sup.status == "reached" and sup.reached_at_s == pytest.approx(5.0 + 2.5 + 0.002)
+    sup = at_the_end(SettlingStub((2.985, 0.0, 0.0), 5.0, 9.0, moves_at_s=6.0, pose_after=(2.965, 0.0, 0.0)), 5.0, 7.0)
+    assert sup.status == "not_reached" and sup.docking
+    assert sup.events[-1].kind == "docking" and sup.events[-1].t_s == pytest.approx(6.0 + DOCK_AFTER_S, abs=0.003)
+    est = StubEstimator((2.985, 0.0, 0.0))
+    est.moves_at = None
+    sup = at_the_end(est, 5.0, 10.0)
+    assert sup.status == "reached" and sup.reached_at_s == pytest.approx(5.002)
+
+
 @pytest.mark.parametrize("kind", ["pid", "rpp"])
 def test_each_follower_converges_onto_a_straight_path_and_ends_there(kind):
     c = ControllerConfig(type=kind, rotate_first=False)
@@ -324,7 +405,7 @@ class RelocalisingStub(StubEstimator):
         super().__init__(pose)
         self.relocalisations, self.rest_s, self.moved_at, self.now, self.checked = 0, rest_s, 1.0, 0.0, []
 
-    def settled_at_rest(self) -> bool:
+    def settled_at_rest(self, n: int = 5) -> bool:
         return self.now - self.moved_at >= self.rest_s
 
     def relocalise_wide(self, was_tracking: bool):

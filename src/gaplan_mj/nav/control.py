@@ -313,15 +313,19 @@ class PLeaderController(_GhostFollower):
 class GoalApproach:
     """The last centimetres: a path follower at the end of its path cannot remove a
     sideways offset (its along-track error is zero there). This turns to the goal and
-    creeps onto it, backwards if the goal is behind."""
+    creeps onto it, backwards if the goal is behind; within ``arrive_m`` of it, it
+    stands (nearer, the bearing to the goal is the estimate's noise, and turning to it
+    would spin the robot on the spot)."""
 
-    def __init__(self, goal_xy_m, v_max_mps: float = 0.1, k_v: float = 0.8, k_w: float = 1.5):
+    def __init__(self, goal_xy_m, v_max_mps: float = 0.1, k_v: float = 0.8, k_w: float = 1.5, arrive_m: float = 0.0):
         self.gx, self.gy = float(goal_xy_m[0]), float(goal_xy_m[1])
-        self.v_max, self.k_v, self.k_w = v_max_mps, k_v, k_w
+        self.v_max, self.k_v, self.k_w, self.arrive = v_max_mps, k_v, k_w, arrive_m
 
     def command(self, pose) -> tuple[float, float]:
         x, y, th = pose
         d = math.hypot(self.gx - x, self.gy - y)
+        if d <= self.arrive:
+            return 0.0, 0.0
         bearing = wrap(math.atan2(self.gy - y, self.gx - x) - th)
         speed = min(self.v_max, self.k_v * d)
         if abs(bearing) <= math.radians(60.0):

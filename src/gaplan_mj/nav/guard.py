@@ -30,6 +30,12 @@ GUARD_DECEL_SHARE = 0.5
 SONAR_HALF_CONE_RAD = math.radians(15.0)
 #: The guard holding the robot still this long counts as being stuck: stop and replan.
 GUARD_STUCK_S = 2.0
+#: Held still this long [s] while something near has moved (a wait for a person to
+#: pass), the hold counts towards a replan after all: a way that stays blocked is
+#: planned round, and sonar noise taken for a person does not hold the robot for good
+#: (the depot with map error stood 100 s beside a box, a far wall's noise read as
+#: something coming and going).
+GUARD_MAX_WAIT_S = 10.0
 #: Echoes nearer than this [m] are remembered where they were, in the world, this long
 #: [s]: one ray stands for a 30 degree cone, so a small box close ahead falls between
 #: two rays as the robot nears it and the next reading, 0.32 s later when one
@@ -93,6 +99,7 @@ class SonarGuard:
         self._held_t = np.zeros(len(sonar_mounts))
         self._held_lead = np.full(len(sonar_mounts), np.nan)
         self._held_s = 0.0
+        self._still_s = 0.0  # held still by the cap, in a row, waiting or not [s]
         self._off_s = 0.0
         # the near echoes' arcs, world frame: per reading, its time [s] and (7, 2) [m]
         self._mem: deque[tuple[float, np.ndarray]] = deque()
@@ -181,11 +188,14 @@ class SonarGuard:
         """A ``guard_stop`` event once the cap has held the robot still for ``wait_s``,
         or slowed it well off its path for `GUARD_OFF_PATH_S`; else None. ``dt_s`` is the
         time since the last sweep. ``waiting``: something near has moved lately (a
-        person crossing): the hold is a wait for it to pass and does not count."""
+        person crossing): the hold is a wait for it to pass and does not count, until
+        the robot has been held still `GUARD_MAX_WAIT_S` in all."""
         held = None
-        if waiting:
+        still = v_cap_mps < 0.02 and not stopping and not path_done
+        self._still_s = self._still_s + dt_s if still else 0.0
+        if waiting and self._still_s < GUARD_MAX_WAIT_S:
             self._held_s = 0.0
-        elif v_cap_mps < 0.02 and not stopping and not path_done:
+        elif still:
             self._held_s += dt_s
             if self._held_s >= self.wait_s:
                 held = f"for {self._held_s:.1f} s"
@@ -203,4 +213,4 @@ class SonarGuard:
 
     def reset(self) -> None:
         """A new path: the timers start again."""
-        self._held_s = self._off_s = 0.0
+        self._held_s = self._off_s = self._still_s = 0.0

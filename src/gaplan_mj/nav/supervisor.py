@@ -31,6 +31,11 @@ DOCK_AFTER_S = 0.5
 #: every 40 ms); one at a time, the corrections seldom settle sooner, and what the
 #: obstacle layer marks of what held the robot up comes in meanwhile.
 REST_SWEEPS_WAIT_S = 2.5
+#: On the goal by its belief, at rest, the robot calls it reached once its estimate has
+#: stood still (2 mm, 2 mrad) over this many sweeps' worth of readings, or after this
+#: long [s] (`Supervisor._confirmed`); off the goal by then, it docks onto it again.
+GOAL_SETTLE_SWEEPS = 3
+GOAL_SETTLE_MAX_S = 2.5
 #: Turning in place onto a goal's heading: gain [1/s] and the least rate [rad/s] (the
 #: wheels' PI does not move the robot below a few hundredths).
 TURN_GAIN = 1.5
@@ -86,7 +91,7 @@ class Supervisor:
         self.tol, self.still = tolerance_m, stop_speed_mps
         self.heading, self.heading_tol = heading_rad, heading_tol_rad
         self.turning = False
-        self.approach = GoalApproach(goal_xy_m)
+        self.approach = GoalApproach(goal_xy_m, arrive_m=0.5 * tolerance_m)
         self.off_path = OffPath(ctrl.replan_distance)
         self.events: list[Event] = events if events is not None else []
         self.stopping = False
@@ -102,6 +107,7 @@ class Supervisor:
         self._still_since = 0.0
         self._relocs_seen: int | None = None  # the estimator's relocalisations at the last check at rest
         self._end_rest_since = 0.0
+        self._goal_since: float | None = None
         self.follower: Follower
         self.truth: PathTracker
         self.cmd: Command
@@ -162,8 +168,13 @@ class Supervisor:
         if self.follower.done and not self.stopping:
             bx, by, bth = est.pose
             d = math.hypot(bx - self.gx, by - self.gy)
+            if not (d <= self.tol and at_rest):
+                self._goal_since = None
             if d <= self.tol and at_rest:
                 if self.heading is None or abs(wrap(self.heading - bth)) <= self.heading_tol:
+                    if not self._confirmed(t_s, est):
+                        self._end_rest_since = t_s  # off the goal after this, it docks DOCK_AFTER_S on
+                        return True
                     self.reached_at_s, self.status = t_s + dt_s, "reached"
                     return False
                 if not self.turning:
@@ -182,6 +193,20 @@ class Supervisor:
                 self.docking = True
                 self.note(event("docking", t_s, distance_m=d))
         return True
+
+    def _confirmed(self, t: float, est: PoseEstimator) -> bool:
+        """Whether the robot, standing on the goal by its belief since the first call,
+        may call it reached: at once without a sonar filter; with one, once its estimate
+        has settled at rest (`GOAL_SETTLE_SWEEPS`) or `GOAL_SETTLE_MAX_S` has passed.
+        Driving, the filter corrects one reading at a time and the odometry's drift
+        between them is in the pose it stops by; at rest every transducer reads the
+        same walls again (s1 with map error and the cone: 4.6 cm off as it stopped,
+        3.2 cm half a second later, and the goal 1 cm further than it had believed)."""
+        if not est.can_relocalise:
+            return True
+        if self._goal_since is None:
+            self._goal_since = t
+        return est.settled_at_rest(GOAL_SETTLE_SWEEPS) or t - self._goal_since >= GOAL_SETTLE_MAX_S
 
     def _at_rest(self, t: float, est: PoseEstimator, time_scale: float, on_replan) -> bool:
         if est.can_relocalise and self.lost != "scales":
