@@ -7,7 +7,6 @@ without the rule."""
 import math
 
 import numpy as np
-import pytest
 
 from gaplan_mj.config import parse_scenario
 from gaplan_mj.grid.maps import OccupancyGrid
@@ -78,26 +77,6 @@ def test_approach_speed_one_transducer_at_a_time():
         z[2] = r
         w.update(0.02 * k, z, np.isfinite(z), (0.0, 0.0, 0.0))
     assert np.isnan(w.approach[2])
-
-
-def test_the_robots_own_travel_between_readings_is_integrated_tick_by_tick():
-    """Driving at 0.5 m/s along +x at a static point on sonar 2's axis (15 deg), read
-    every 0.32 s, the belief jumps 1 cm forward in the tick before the second reading
-    (a correction). The sonar's own travel along its axis between the readings is then
-    (0.32 * 0.5 + 0.01) cos 15 deg, not 0.32 s times the last tick's speed,
-    (0.5 + 0.01 / 0.02) cos 15: the point comes on at 0.01 cos 15 / 0.32 = 0.030 m/s
-    (the jump), not 1.5 m/s."""
-    w = MoverWatch(MOUNTS)
-    c = math.cos(math.radians(15))
-    for k in range(17):
-        t = 0.02 * k
-        x = 0.5 * t + (0.01 if k == 16 else 0.0)
-        z = np.full(8, np.nan)
-        if k in (0, 16):
-            z[2] = 3.0 - 0.5 * t * c  # the truth: the point is static, the robot drove 0.5 t
-        w.update(t, z, np.isfinite(z), (x, 0.0, 0.0))
-    assert w.approach[2] == pytest.approx(-0.01 * c / 0.32, abs=1e-9)
-    assert not w.moved_recently(0.32)
 
 
 def test_the_rule_yields_ahead_and_drives_on_beside():

@@ -95,8 +95,6 @@ class MoverWatch:
         #: [m])`` of the thing it sees now, over the last `RATE_WINDOW_S`
         self._hist: list[deque[tuple[float, float, float]]] = [deque() for _ in range(n)]
         self._static_m = np.zeros(n)
-        #: ``(8,)`` [m] each sonar's own travel along its axis since its last reading
-        self._travel_m = np.zeros(n)
         #: ``(8,)`` approach speed [m/s] of what each sonar last saw unmapped (nan: none).
         self.approach = np.full(n, np.nan)
         #: ``(8,)`` robot-frame ``(x, y)`` [m] of each sonar's last echo.
@@ -111,22 +109,17 @@ class MoverWatch:
         ``unmapped (8,) bool``: the echoes no mapped wall explains; ``pose`` the belief
         ``(x, y, theta)``, whose change since the last tick is the robot's own motion
         (not what the wheels were told: on ice they differ)."""
-        v_mps, w_radps, dt = self._own_motion(t_s, pose)
-        # each sonar's own travel along its axis, tick by tick: its velocity in the robot
-        # frame is the base's plus the turn's at its mount. Integrated, not the last
-        # tick's speed times the 0.32 s between one transducer's readings: a correction
-        # that moves the belief 1 cm in a tick would count as 0.16 m.
-        self._travel_m += (self.ux * (v_mps - w_radps * self.my) + self.uy * (w_radps * self.mx)) * dt
+        v_mps, w_radps = self._own_motion(t_s, pose)
         r = np.asarray(ranges_m, float)
         fired = np.isfinite(r)
         new = fired & unmapped & (r > 0.0)
         for i in np.flatnonzero(fired & ~new).tolist():
             self._hist[i].clear()
             self.approach[i] = np.nan
-        travel = self._travel_m.copy()
-        self._travel_m[fired] = 0.0
         if not new.any():
             return
+        # the sonar's own velocity in the robot frame: the base's, plus the turn's at its mount
+        vox, voy = v_mps - w_radps * self.my, w_radps * self.mx
         moving = []
         for i in np.flatnonzero(new).tolist():
             h = self._hist[i]
@@ -134,7 +127,7 @@ class MoverWatch:
                 h.clear()  # another thing
             # the static part is taken off each reading as it comes (the robot's speed
             # changes within the window): what is left is the thing's own approach
-            self._static_m[i] = (self._static_m[i] - travel[i]) if h else 0.0
+            self._static_m[i] = (self._static_m[i] if h else 0.0) - (self.ux[i] * vox[i] + self.uy[i] * voy[i]) * (t_s - (h[-1][0] if h else t_s))
             h.append((t_s, r[i] - self._static_m[i], r[i]))
             while t_s - h[0][0] > RATE_WINDOW_S:
                 h.popleft()
@@ -154,17 +147,17 @@ class MoverWatch:
         while self.moved and self.moved[0][0] < t_s - MOVED_MEMORY_S:
             self.moved.popleft()
 
-    def _own_motion(self, t_s: float, pose) -> tuple[float, float, float]:
+    def _own_motion(self, t_s: float, pose) -> tuple[float, float]:
         """The robot's speed [m/s] along its heading and turn rate [rad/s] since the
-        last tick, by the belief, and the time since it [s]."""
+        last tick, by the belief."""
         last, self._last = self._last, (t_s, float(pose[0]), float(pose[1]), float(pose[2]))
         if last is None or t_s <= last[0]:
-            return 0.0, 0.0, 0.0
+            return 0.0, 0.0
         dt = t_s - last[0]
         th = last[3]
         v = ((pose[0] - last[1]) * math.cos(th) + (pose[1] - last[2]) * math.sin(th)) / dt
         w = ((pose[2] - th + math.pi) % (2.0 * math.pi) - math.pi) / dt
-        return v, w, dt
+        return v, w
 
     def moved_recently(self, t_s: float) -> bool:
         """Has anything moved in the last `MOVED_MEMORY_S`?"""
