@@ -262,7 +262,7 @@ def at_the_end(est, t0_s, t1_s):
     sup.follower.ghost.i = sup.follower.ghost.n
     for k in range(int(round((t1_s - t0_s) / 0.002)) + 1):
         est.now = t = t0_s + 0.002 * k
-        if est.moves_at is not None and t >= est.moves_at:
+        if getattr(est, "moves_at", None) is not None and t >= est.moves_at:
             est.pose = est.after
         sup.command(est.pose, 0.002)
         if not sup.settle(t, 0.002, 0.0, 0.0, est, 1.0, lambda: None):
@@ -286,9 +286,7 @@ def test_on_the_goal_a_sonar_filter_is_let_settle_before_the_goal_is_called_reac
     sup = at_the_end(SettlingStub((2.985, 0.0, 0.0), 5.0, 9.0, moves_at_s=6.0, pose_after=(2.965, 0.0, 0.0)), 5.0, 7.0)
     assert sup.status == "not_reached" and sup.docking
     assert sup.events[-1].kind == "docking" and sup.events[-1].t_s == pytest.approx(6.0 + DOCK_AFTER_S, abs=0.003)
-    est = StubEstimator((2.985, 0.0, 0.0))
-    est.moves_at = None
-    sup = at_the_end(est, 5.0, 10.0)
+    sup = at_the_end(StubEstimator((2.985, 0.0, 0.0)), 5.0, 10.0)
     assert sup.status == "reached" and sup.reached_at_s == pytest.approx(5.002)
 
 

@@ -128,6 +128,7 @@ class SonarEKF(Relocalisation, Correction):
         self.explained_lead = np.full(len(self.m), np.nan)
         # the last few sweeps with the dead-reckoned pose they were taken at, for relocalising
         self._sweeps: list[tuple[tuple[float, float, float], np.ndarray]] = []
+        self._settled_memo = None  # `Relocalisation.settled_at_rest`'s last answer, and for what
         #: The pose by the odometry alone since the start [m, m, rad] (the learnt wheel
         #: scales, no corrections): the stored sweeps are placed by its motion, which a
         #: lost filter's jumps do not disturb.

@@ -54,7 +54,7 @@ class Relocalisation:
     """Needs of its host: ``pose``, ``dead_reckoned`` (the odometry's pose, which places
     the stored sweeps), ``mu``, ``P``, ``m`` (mounts), ``rmax``, ``distrusted``,
     ``relocalisations``, ``lost_ticks``, ``lost_for``, ``sonar_sigma_m``, ``_sweeps``
-    (`Sweep` ticks), ``_boxes_near``, ``cone`` (the beam's ray offsets) and ``_index``
+    (`Sweep` ticks) and ``_settled_memo`` (None at the start), ``_boxes_near``, ``cone`` (the beam's ray offsets) and ``_index``
     (the wall index, or None), which `cast_many` casts with, and ``n`` (the noise it
     assumes: ``max_incidence_rad``)."""
 
@@ -161,12 +161,22 @@ class Relocalisation:
     def settled_at_rest(self, n: int) -> bool:
         """Whether the newest stored ticks holding the last ``n`` sweeps' worth of readings
         were taken without the estimate moving (2 mm, 2 mrad): the robot stood and the
-        filter's corrections have settled."""
+        filter's corrections have settled. The supervisor asks every physics step while
+        the store changes only at a sensor tick, so the answer is kept until it does
+        (the store is the same while its newest tick, held here, and its length are)."""
+        sweeps = self._sweeps
+        last = sweeps[-1] if sweeps else None
+        memo = self._settled_memo
+        if memo is not None and memo[0] is last and memo[1] == len(sweeps) and memo[2] == n:
+            return memo[3]
         k, have = self._newest_holding(n)
         if have < n * len(self.m):
-            return False
-        p = np.array([sw.estimate for sw in self._sweeps[k:]])
-        return bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
+            settled = False
+        else:
+            p = np.array([sw.estimate for sw in sweeps[k:]])
+            settled = bool(np.ptp(p[:, :2], axis=0).max() < 2e-3 and np.ptp(p[:, 2]) < 2e-3)
+        self._settled_memo = (last, len(sweeps), n, settled)
+        return settled
 
     def relocalise(self, reach_m: float = 0.6, reach_rad: float = 0.6, short_weight: float = 1.0,
                    well_short: bool = False) -> bool:

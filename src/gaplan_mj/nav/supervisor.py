@@ -168,8 +168,6 @@ class Supervisor:
         if self.follower.done and not self.stopping:
             bx, by, bth = est.pose
             d = math.hypot(bx - self.gx, by - self.gy)
-            if not (d <= self.tol and at_rest):
-                self._goal_since = None
             if d <= self.tol and at_rest:
                 if self.heading is None or abs(wrap(self.heading - bth)) <= self.heading_tol:
                     if not self._confirmed(t_s, est):
@@ -181,6 +179,7 @@ class Supervisor:
                     self.turning = True
                     self.note(event("turning_to_heading", t_s, error_deg=math.degrees(wrap(self.heading - bth))))
                 return True
+            self._goal_since = None  # off the goal, or moving: a settle starts again
             if self.turning:
                 if d <= self.tol:
                     return True  # still turning
