@@ -74,6 +74,9 @@ class PoseEstimator:
         #: Wheel scales the drive uses: the learnt ones, within what a wheel can be.
         self.drive_scales = (1.0, 1.0)
         self.pose = tuple(pose0)
+        #: Searches at rest that set the pose: a move, or a confirmation that may put it
+        #: a step of the search's grid off (7.5 cm), which no wheel turned.
+        self.searches = 0
 
     # ---------------------------------------------------------------- every step
 
@@ -190,6 +193,7 @@ class PoseEstimator:
         if found:
             self._corr = compose(ekf.pose, inverse(self.odom.pose))
             self.pose = ekf.pose
+            self.searches += 1
         return found, ekf.relocalisations > before
 
     # ---------------------------------------------------------------- results

@@ -37,21 +37,25 @@ class SlipMonitor:
     wheel scales) with the robot's along its heading (by the localisation). A mismatch
     slows the whole profile (`speed`, its time scale) so its accelerations fit the
     floor. Judged only on windows the filter tracked throughout: a jump of the estimate
-    is not motion."""
+    is not motion. ``resets`` counts the pose's jumps (relocalisations, and searches at
+    rest that set it): a window across one is dropped (the depot with map error and the
+    cone, sensor seed 9: the search at rest put the pose a step of its grid, 7.5 cm in
+    x and in y, from where the filter had it, and 20 ms into the drive that was a 4.5
+    cm "slip" of wheels that had not turned; three such slips left the profile at 0.35)."""
 
     def __init__(self):
         #: The profile's time scale (1: as planned).
         self.speed = 1.0
         self._hist: list = []
-        self._relocs_seen = 0
+        self._resets_seen = 0
         self._next_s = 0.0
 
     def check(self, t_s: float, pose, wheel_travel_m: tuple[float, float], wheel_scales: tuple[float, float],
-              tracking: bool, relocalisations: int) -> Event | None:
+              tracking: bool, resets: int) -> Event | None:
         hist = self._hist
-        if not tracking or relocalisations != self._relocs_seen:
+        if not tracking or resets != self._resets_seen:
             hist.clear()
-            self._relocs_seen = relocalisations
+            self._resets_seen = resets
         hist.append((pose, wheel_travel_m[0], wheel_travel_m[1]))
         del hist[:-SLIP_WINDOW]
         if len(hist) < SLIP_WINDOW or t_s < self._next_s:
