@@ -2,7 +2,7 @@
 errand reached, collisions, tracking and pose error.
 
     python scripts/bench_sensors.py [--seeds 5] [--out docs/results/bench_sensors.json]
-    python scripts/bench_sensors.py --set robot.sensors.sonar_cone_deg=30 --out F   # the beam heard across
+    python scripts/bench_sensors.py --set robot.sensors.sonar_cone_deg=0 --out F    # MobileSim's one ray per sonar
     python scripts/bench_sensors.py --first-seed 10 --seeds 10 --out F          # held-out sensor streams 10-19
 
 Ideal sensors (``robot.sensors.ideal: true``) fire all eight sonars every tick, exactly,

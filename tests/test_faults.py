@@ -191,13 +191,20 @@ def test_a_box_the_map_does_not_hold_is_gone_round():
     assert off.max() > 0.3
 
 
-def test_stopped_short_of_the_box_it_backs_up_before_turning_round_it():
-    # realistic sensors: the guard stops the robot 2-3 cm short of the staged box, less
-    # than its corners need to turn; it backs up first, and turns and drives round
-    # untouched (it touched twice turning on the spot before it could back up)
-    scn = load_scenario(SCENARIOS / "s2.yaml", ["faults.obstacles=[[5.1, 8.6, 5.5, 9.0]]", *STAGED])
+@pytest.mark.parametrize("cone_deg", [0.0, 30.0])
+def test_stopped_short_of_the_box_it_backs_up_before_turning_round_it(cone_deg):
+    # realistic sensors with one ray per sonar: the guard stops the robot 2-3 cm short
+    # of the staged box, less than its corners need to turn; it backs up first, and
+    # turns and drives round untouched (it touched twice turning on the spot before it
+    # could back up). Across the 30 deg cone (the default) the box is heard sooner and
+    # the robot stops with room to turn: untouched, with no need to back up.
+    scn = load_scenario(SCENARIOS / "s2.yaml", ["faults.obstacles=[[5.1, 8.6, 5.5, 9.0]]", *STAGED,
+                                                 f"robot.sensors.sonar_cone_deg={cone_deg}"])
     r = plan_and_drive(scn)[2]
     backs = [e for e in r.events if e.kind == "backing_up"]
     assert r.status == "reached" and r.collisions == 0 and r.guard_stops >= 1
+    if cone_deg > 0.0:
+        assert not backs
+        return
     assert backs and all(0.0 < e["distance_m"] <= 0.15 and e["room_m"] < 0.03 for e in backs)
     assert all(abs(e["room_m"] + e["distance_m"] - 0.03) < 1e-9 for e in backs)

@@ -22,10 +22,9 @@ class SensorsConfig(Strict):
     specular_from_deg: Annotated[float, Field(ge=0.0, le=90.0, allow_inf_nan=False)] = 50.0
     specular_full_deg: Annotated[float, Field(ge=0.0, le=90.0, allow_inf_nan=False)] = 80.0
     #: The sonar's beam, full width [deg], heard across: the nearest echo within it
-    #: (cast as rays at most 5 deg apart; the AmigoBot's is 30). 0, the default, is one
-    #: ray on the axis, as MobileSim casts it: the robot's software does not yet read
-    #: a cone's echoes well enough for it to be the default (README "Sensors").
-    sonar_cone_deg: Annotated[float, Field(ge=0.0, le=60.0, allow_inf_nan=False)] = 0.0
+    #: (cast as rays at most 5 deg apart), the AmigoBot's 30 by default. 0 is one ray
+    #: on the axis, as MobileSim casts it, which misses a small box between two axes.
+    sonar_cone_deg: Annotated[float, Field(ge=0.0, le=60.0, allow_inf_nan=False)] = 30.0
     #: The transducers' firing order, one every 40 ms, repeated (ARCOS's POLLING
     #: command: up to 16 entries, repeats allowed, a transducer left out never fires);
     #: 0-based, 0 the left side, 1-4 the front, 5 the right, 6-7 the rear.
