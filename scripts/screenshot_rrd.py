@@ -175,7 +175,10 @@ class Browser:
     def shot(self, tries: int = 4):
         """The page as a PNG image. SwiftShader on a busy machine can take longer than
         the socket's minute to give a frame while the viewer streams its data: ask again
-        (a late answer to the earlier request is told apart by its id and skipped)."""
+        (a late answer to the earlier request is told apart by its id and skipped).
+        Chromium also answers "Not attached to an active page" while the tab is between
+        documents (the reload that installs the hook, on a loaded machine: a fresh-clone
+        CI run with a mission running beside it): wait a second and ask again."""
         import websocket
         from PIL import Image
 
@@ -186,6 +189,10 @@ class Browser:
             except websocket.WebSocketTimeoutException:
                 if k == tries - 1:
                     raise
+            except RuntimeError as e:
+                if "Not attached to an active page" not in str(e) or k == tries - 1:
+                    raise
+                time.sleep(1.0)
 
     def close_tab(self) -> None:
         if self.ws is not None:
