@@ -300,8 +300,8 @@ def test_a_search_at_rest_that_sets_the_pose_a_grid_step_off_is_counted_for_the_
     """A filter lost as in the test above, in the robot's estimator: the search at rest
     sets the pose (5 cm, 2.5 cm, 0.05 rad) from where it was without counting a
     relocalisation (it confirmed a pose a step of its grid off). No wheel turned, so
-    the estimator counts the search, and the slip monitor, given relocalisations plus
-    searches, drops the window across it; given relocalisations alone it called the
+    the estimator counts the search, and the slip monitor, given its resets
+    (relocalisations plus searches), drops the window across it; given relocalisations alone it called the
     jump a slip (the depot with map error and the cone, sensor seed 9)."""
     from gaplan_mj.nav.estimator import PoseEstimator
     from gaplan_mj.nav.monitors import SLIP_WINDOW, SlipMonitor
@@ -317,10 +317,10 @@ def test_a_search_at_rest_that_sets_the_pose_a_grid_step_off_is_counted_for_the_
     assert est.searches == 0
     assert est.relocalise_wide(was_tracking=False) == (True, False)  # found, not "moved"
     assert est.pose == pytest.approx(truth, abs=1e-9)
-    assert est.relocalisations == 0 and est.searches == 1
+    assert est.relocalisations == 0 and est.searches == 1 and est.resets == 1
     jumped_m = (truth[0] - est0[0]) * math.cos(est0[2]) + (truth[1] - est0[1]) * math.sin(est0[2])
     assert abs(jumped_m) > 0.25 * 0.08  # a "slip" by the monitor's rule, had it been motion
-    for resets, slip in ((est.relocalisations + est.searches, False), (est.relocalisations, True)):
+    for resets, slip in ((est.resets, False), (est.relocalisations, True)):
         m = SlipMonitor()
         for k in range(SLIP_WINDOW - 1):  # standing, the wheels still, before the search
             assert m.check(0.02 * k, est0, (0.0, 0.0), (1.0, 1.0), True, 0) is None

@@ -160,6 +160,13 @@ class PoseEstimator:
     def relocalisations(self) -> int:
         return self.ekf.relocalisations if self.ekf is not None else 0
 
+    @property
+    def resets(self) -> int:
+        """Changes whenever the pose was set rather than corrected: a relocalisation
+        (moving or at rest), or a search at rest that set it (`searches`). What no wheel
+        turned: the slip monitor drops a window across a change."""
+        return self.relocalisations + self.searches
+
     def health(self, sweep_hz: float) -> str | None:
         """Why the pose can no longer be trusted, or None (see `SonarEKF.health`)."""
         return self.ekf.health(sweep_hz) if self.ekf is not None else None

@@ -209,7 +209,7 @@ def _sweep(t: float, dt_s: float, sonar: np.ndarray, sw: Software, sup: Supervis
     # them), creep until it agrees again or gives up
     w_cap = DOUBT_W_RADPS if est.in_doubt else math.inf
     if est.can_relocalise:
-        ev = slip.check(t, est.pose, est.wheel_travel_m(), est.drive_scales, est.tracking, est.relocalisations + est.searches)
+        ev = slip.check(t, est.pose, est.wheel_travel_m(), est.drive_scales, est.tracking, est.resets)
         if ev is not None:
             # the ghost only: the rate limiter keeps its full deceleration, which is the
             # robot's ability to stop
