@@ -11,6 +11,15 @@ A changed digest lists the case's status, reach time, crosstrack and replans bef
 and after, so a deliberate change can be stated with its figures. ``trajectory`` is a
 second, stricter digest (the true pose at every log tick to 1e-6 m): it moves with
 float-level noise that the summary's rounding hides.
+
+Digests hold on one machine and one set of library builds: a closed-loop run is
+chaotic in its float rounding, and another CPU (its SIMD paths in numpy, OpenBLAS and
+MuJoCo) or another numpy or MuJoCo release moves trajectories, then outcomes. The file
+records the machine that wrote it (``_machine``); on another, ``--check`` says so and
+the way to check a refactor is a baseline written there from the commit before it:
+
+    git worktree add /tmp/base HEAD~1 && (cd /tmp/base && python scripts/digests.py --file /tmp/base.json)
+    python scripts/digests.py --check --file /tmp/base.json
 """
 
 from __future__ import annotations
@@ -18,7 +27,9 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import platform
 import sys
+from importlib.metadata import version
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -70,6 +81,16 @@ def _digest(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def machine() -> dict:
+    """What a digest depends on besides the code: the CPU and the numeric libraries."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"cpu": cpu, "python": platform.python_version(), "numpy": np.__version__, "mujoco": version("mujoco")}
+
+
 def one(item: tuple[str, tuple[str, list[str], bool]]) -> tuple[str, dict]:
     name, (scen, overrides, replanning) = item
     from gaplan_mj.config import load_scenario
@@ -115,10 +136,14 @@ def main() -> int:
     got = {k: got[k] for k in todo}
     if not a.check:
         a.file.parent.mkdir(parents=True, exist_ok=True)
-        a.file.write_text(json.dumps(got, indent=1) + "\n")
+        a.file.write_text(json.dumps({"_machine": machine(), **got}, indent=1) + "\n")
         print(f"{len(got)} digests written to {a.file}")
         return 0
     before = json.loads(a.file.read_text())
+    here, there = machine(), before.pop("_machine", None)
+    if here != there:
+        print(f"{a.file} was written on {there or 'an unrecorded machine'}; this is {here}: float rounding differs, "
+              "so trajectories may move and outcomes with them (compare against a baseline written here from the commit before: see the top of scripts/digests.py)")
     changed = 0
     for k, now in got.items():
         was = before.get(k)
