@@ -4,6 +4,7 @@ errand reached, collisions, tracking and pose error.
     python scripts/bench_sensors.py [--seeds 5] [--out docs/results/bench_sensors.json]
     python scripts/bench_sensors.py --set robot.sensors.sonar_cone_deg=0 --out F    # MobileSim's one ray per sonar
     python scripts/bench_sensors.py --first-seed 10 --seeds 10 --out F          # held-out sensor streams 10-19
+    python scripts/bench_sensors.py --sensors realistic --map-error on           # the map-error rows alone
 
 Ideal sensors (``robot.sensors.ideal: true``) fire all eight sonars every tick, exactly,
 with the true yaw rate; the realistic defaults fire one transducer every 40 ms with
@@ -48,11 +49,12 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an override on every run (repeatable)")
     ap.add_argument("--sensors", default="ideal,realistic", help="which rows: ideal, realistic or both")
+    ap.add_argument("--map-error", default="off,on", help="which rows: off, on or both (off,on)")
     a = ap.parse_args()
     kinds = set(a.sensors.split(","))
     cases = []
     for scen in a.scenarios.split(","):
-        for err in (False, True):
+        for err in [e == "on" for e in a.map_error.split(",")]:
             extra = ([MAP_ERROR] if err else []) + a.set
             if "ideal" in kinds:
                 cases.append((scen, err, "ideal", [["robot.sensors.ideal=true", *extra]]))
