@@ -10,8 +10,10 @@ import numpy as np
 
 from gaplan_mj.config import parse_scenario
 from gaplan_mj.grid.maps import OccupancyGrid
+from gaplan_mj.nav.estimator import ARC_MARK_MAX_M, PoseEstimator
 from gaplan_mj.nav.movers import MOVER_MPS, MoverWatch, YieldRule
 from gaplan_mj.nav.obstacle_layer import ObstacleLayer
+from gaplan_mj.nav.raycast import cone_offsets
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.replan import Replanner
 from gaplan_mj.run import plan_and_drive
@@ -214,3 +216,29 @@ def test_a_person_crossing_ahead_is_waited_for_and_met_without_it():
     assert any(e.kind == "yielding" for e in waited.events)
     assert waited.reach_time_s > met.reach_time_s - 0.5  # waiting costs time, and nothing else
     assert MOVER_MPS < 1.0
+
+
+def test_a_reading_counts_once_in_a_cell_however_many_of_its_rays_fall_there():
+    layer = ObstacleLayer(_grid(), MOUNTS, min_echoes=2)
+    one_reading = np.array([[2.01, 2.01], [2.05, 2.05], [2.09, 2.09]])  # three rays of a cone, one cell
+    assert layer.mark(0.0, one_reading, np.array([7, 7, 7])) == 0
+    assert layer.mark(0.0, one_reading) == 1  # without readings each point is one
+    two = ObstacleLayer(_grid(), MOUNTS, min_echoes=2)
+    assert two.mark(0.0, one_reading, np.array([7, 7, 8])) == 1 and two.cells.tolist() == [20 * 40 + 20]
+
+
+def test_a_near_unmapped_echo_is_placed_across_its_cone_a_far_one_on_its_axis():
+    # a wall 5 m ahead explains nothing the sonars hear at 0.5 m and 2 m: both unmapped
+    est = PoseEstimator((0.0, 0.0, 0.0), "sonar", "odometry", "gyro", MOUNTS, np.array([[5.0, -5.0, 5.2, 5.0]]), 5.0,
+                        cone_rad=cone_offsets(math.radians(15)))
+    z = np.full(8, np.nan)
+    z[2], z[3] = 0.5, ARC_MARK_MAX_M + 1.0
+    est.on_sweep(0.0, z)
+    xy, readings = est.unmapped_since(-1.0)
+    near, far = xy[readings == readings[0]], xy[readings != readings[0]]
+    (mx, my, ma), (fx, fy, fa) = MOUNTS[2], MOUNTS[3]
+    assert len(near) == 7 and np.allclose(np.hypot(near[:, 0] - mx, near[:, 1] - my), 0.5)
+    bearing = np.arctan2(near[:, 1] - my, near[:, 0] - mx) - ma
+    assert math.isclose(bearing.min(), -math.radians(15)) and math.isclose(bearing.max(), math.radians(15))
+    r = ARC_MARK_MAX_M + 1.0
+    assert np.allclose(far, [[fx + r * math.cos(fa), fy + r * math.sin(fa)]])

@@ -16,6 +16,8 @@ from .raycast import boxes_within, cast_rays, cone_cast, sonar_rays
 
 #: Echoes of what the map does not hold are kept this long for a replan [s].
 UNMAPPED_WINDOW_S = 4.0
+#: Echoes of unmapped things nearer than this [m] are placed across their cone.
+ARC_MARK_MAX_M = 1.0
 #: Stopped, at rest, the robot searches this far ([m], [rad]), once its estimate has
 #: settled over this many sweeps' worth of readings ...
 RELOC_WIDE = (1.0, math.pi)
@@ -68,9 +70,14 @@ class PoseEstimator:
         self._corr = (0.0, 0.0, 0.0)
         self._ekf_l = self._ekf_r = 0.0
         self._gyro_acc = 0.0
-        #: ``(t [s], x [m], y [m])`` of echoes no mapped wall explains, placed by a pose
-        #: the filter vouched for: what a replan should go round.
-        self.unmapped: deque[tuple[float, float, float]] = deque()
+        #: ``(t [s], reading, x [m], y [m])`` of echoes no mapped wall explains, placed by
+        #: a pose the filter vouched for: what a replan should go round. A near echo is
+        #: placed across its cone (`ARC_MARK_MAX_M`), one row a ray, all with its reading's
+        #: number.
+        self.unmapped: deque[tuple[float, int, float, float]] = deque()
+        self._readings = 0
+        near = float(np.max(np.abs(self._cone))) if len(self._cone) else 0.0
+        self._arc = self._cone[np.argsort(np.abs(self._cone), kind="stable")] if near > 0.0 else np.zeros(1)
         #: Wheel scales the drive uses: the learnt ones, within what a wheel can be.
         self.drive_scales = (1.0, 1.0)
         self.pose = tuple(pose0)
@@ -105,13 +112,7 @@ class PoseEstimator:
             self._corr = compose(ekf.pose, inverse(odom.pose))
             self.pose = pose = ekf.pose
             if len(ekf.unmapped) and not ekf.lost_for:
-                cp, sp = math.cos(pose[2]), math.sin(pose[2])
-                for i in ekf.unmapped.tolist():
-                    (mx, my), (c, s_) = self._mounts[i], self._mount_cs[i]
-                    bx, by = mx + sonar_m[i] * c, my + sonar_m[i] * s_
-                    self.unmapped.append((t_s, pose[0] + cp * bx - sp * by, pose[1] + sp * bx + cp * by))
-                while self.unmapped[0][0] < t_s - UNMAPPED_WINDOW_S:
-                    self.unmapped.popleft()
+                self._place_unmapped(t_s, pose, sonar_m, ekf.unmapped.tolist())
             k_l, k_r = (min(max(k, SCALE_RANGE[0]), SCALE_RANGE[1]) for k in ekf.scales)
             self.drive_scales = (k_l, k_r)
         self._gyro_acc = 0.0
@@ -174,9 +175,31 @@ class PoseEstimator:
     def wheel_travel_m(self) -> tuple[float, float]:
         return self.odom.left_m, self.odom.right_m
 
-    def unmapped_since(self, t_s: float) -> np.ndarray:
-        """``(K, 2)`` echoes of what the map does not hold seen since ``t_s``."""
-        return np.array([(x, y) for tt, x, y in self.unmapped if tt >= t_s])
+    def _place_unmapped(self, t_s: float, pose, sonar_m: np.ndarray, sonars: list[int]) -> None:
+        # An echo says something lies at its range somewhere across the 30 degree cone:
+        # put on the axis alone, a box met at the cone's edge is marked up to 8 cm (at
+        # 0.3 m) from where it is, and the replan runs the path through it again (s2,
+        # map error, sensor seed 13: three replans into the same box, the guard holding
+        # the robot 2 cm short each time). Near ones are placed across the whole cone, as
+        # the guard counts them; a far one on its axis (at 3 m the cone is 1.6 m wide).
+        cp, sp = math.cos(pose[2]), math.sin(pose[2])
+        for i in sonars:
+            (mx, my), r = self._mounts[i], float(sonar_m[i])
+            ma = math.atan2(self._mount_cs[i][1], self._mount_cs[i][0])
+            k, self._readings = self._readings, self._readings + 1
+            for a in (self._arc if r <= ARC_MARK_MAX_M else self._arc[:1]).tolist():
+                bx, by = mx + r * math.cos(ma + a), my + r * math.sin(ma + a)
+                self.unmapped.append((t_s, k, pose[0] + cp * bx - sp * by, pose[1] + sp * bx + cp * by))
+        while self.unmapped[0][0] < t_s - UNMAPPED_WINDOW_S:
+            self.unmapped.popleft()
+
+    def unmapped_since(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Echoes of what the map does not hold seen since ``t_s``: ``(K, 2)`` points [m]
+        and ``(K,)`` the reading each came from (a near echo gives a point a ray of its
+        cone, all of one reading)."""
+        rows = [(k, x, y) for tt, k, x, y in self.unmapped if tt >= t_s]
+        a = np.array(rows, float).reshape(-1, 3)
+        return a[:, 1:], a[:, 0].astype(np.int64)
 
     # ---------------------------------------------------------------- at rest
 

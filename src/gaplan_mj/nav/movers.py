@@ -171,12 +171,12 @@ class MoverWatch:
         return any(t_s - tt <= within_s and (px - x) ** 2 + (py - y) ** 2 < r2 for tt, px, py in reversed(self.moved))
 
     def not_movers(self, xy_m: np.ndarray, near_m: float = 0.5) -> np.ndarray:
-        """The rows of ``xy_m (K, 2)`` [m] farther than ``near_m`` from every echo of a
-        mover kept: what may be marked into the map."""
+        """``(K,) bool``: the rows of ``xy_m (K, 2)`` [m] farther than ``near_m`` from every
+        echo of a mover kept: what may be marked into the map."""
         xy = np.asarray(xy_m, float).reshape(-1, 2)
         if not self.moved or not len(xy):
-            return xy
-        return xy[~near_any(xy, [(x, y) for _, x, y in self.moved], near_m)]
+            return np.ones(len(xy), bool)
+        return ~near_any(xy, [(x, y) for _, x, y in self.moved], near_m)
 
 
 class YieldRule:

@@ -62,16 +62,22 @@ class ObstacleLayer:
         """``(K,)`` flat cell indices (row * width + col) of the marks."""
         return self._cells.copy()
 
-    def mark(self, t_s: float, echoes_xy_m: np.ndarray) -> int:
+    def mark(self, t_s: float, echoes_xy_m: np.ndarray, readings: np.ndarray | None = None) -> int:
         """Mark the cells at least ``min_echoes`` of ``echoes_xy_m (N, 2)`` [m] fell in;
-        a cell marked again is renewed. Returns how many cells are newly marked."""
+        a cell marked again is renewed. ``readings (N,)``: the reading each point came
+        from (a cone's rays are one reading): a cell counts each reading once (None:
+        each point is a reading). Returns how many cells are newly marked."""
         g = self.grid
         xy = np.asarray(echoes_xy_m, float).reshape(-1, 2)
         if not len(xy):
             return 0
         c = g.world_to_cell(xy)
         inside = (c[:, 0] >= 0) & (c[:, 0] < g.width) & (c[:, 1] >= 0) & (c[:, 1] < g.height)
-        cells, n = np.unique(c[inside, 1] * g.width + c[inside, 0], return_counts=True)
+        flat = c[inside, 1] * g.width + c[inside, 0]
+        if readings is not None:
+            pairs = np.unique(np.stack([flat, np.asarray(readings, np.int64).reshape(-1)[inside]], 1), axis=0)
+            flat = pairs[:, 0]
+        cells, n = np.unique(flat, return_counts=True)
         cells = cells[n >= self.min_echoes]
         cells = cells[~g.blocked.reshape(-1)[cells]]  # the map has those already
         if not len(cells):

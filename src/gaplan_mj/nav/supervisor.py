@@ -236,10 +236,11 @@ class Supervisor:
         if self._held_by_guard and est.unmapped and self.obstacles is not None:
             # held up by the guard, by something the map may not hold: plan round what
             # the sonars saw nearer than the map's walls, but not round people walking
-            seen = est.unmapped_since(t - UNMAPPED_WINDOW_S)
+            seen, readings = est.unmapped_since(t - UNMAPPED_WINDOW_S)
             if self.movers is not None:
-                seen = self.movers.not_movers(seen)
-            marked = self.obstacles.mark(t, seen)
+                keep = self.movers.not_movers(seen)
+                seen, readings = seen[keep], readings[keep]
+            marked = self.obstacles.mark(t, seen, readings)
             self.note(event("marking_unmapped", t, n=n, count=len(seen), cells=marked))
         new = self.replan(pose, self.obstacles) if self.obstacles is not None else self.replan(pose)
         self._held_by_guard = False
