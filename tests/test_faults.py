@@ -47,11 +47,18 @@ def test_each_fault_alone_is_survived(fault, name):
 
 
 def test_localisation_learns_the_wrong_wheel_and_odometry_alone_does_not():
-    r = run("s1", ["faults.wheel_radius_error=0.05"])
-    assert r.wheel_scales[0] == pytest.approx(1.05, abs=0.005)
-    assert r.wheel_scales[1] == pytest.approx(1.0, abs=0.005)
-    assert r.odometry_drift_m > 1.0 and r.max_pose_error_m < 0.02
-    bare = run("s1", ["faults.wheel_radius_error=0.05", "controller.localisation=none"])
+    # both headings learn the wheel: the gyro's from the wheels' own turn
+    # against the gyro's, the encoders' from the sonars
+    got = {}
+    for heading in ("gyro", "encoders"):
+        got[heading] = r = run("s1", ["faults.wheel_radius_error=0.05", f"controller.heading_source={heading}"])
+        assert r.wheel_scales[0] == pytest.approx(1.05, abs=0.005)
+        assert r.wheel_scales[1] == pytest.approx(1.0, abs=0.005)
+        assert r.max_pose_error_m < 0.02
+    # the encoders' odometry alone drifts over a metre; with the gyro's heading, a
+    # sixth of that (0.17 m: the wheel's travel is still 5 % long)
+    assert got["encoders"].odometry_drift_m > 1.0 and got["gyro"].odometry_drift_m < 0.25 * got["encoders"].odometry_drift_m
+    bare = run("s1", ["faults.wheel_radius_error=0.05", "controller.localisation=none", "controller.heading_source=encoders"])
     assert bare.status != "reached"
     # lost, it is still stopped by the sonar guard before a wall, never driven into one
     assert bare.collisions == 0 and bare.guard_stops >= 1
@@ -78,9 +85,13 @@ def test_odometry_scale_error_by_hand():
 
 
 def test_odometry_error_shows_as_drift():
-    clean = run("s3", [])
-    faulty = run("s3", ["faults.odometry_error=0.0075"])
+    # MobileSim's error is in the encoders' readings: their heading drifts with it, the
+    # gyro's does not
+    enc = ["controller.heading_source=encoders"]
+    clean = run("s3", enc)
+    faulty = run("s3", ["faults.odometry_error=0.0075", *enc])
     assert faulty.odometry_drift_m > 3 * clean.odometry_drift_m
+    assert run("s3", ["faults.odometry_error=0.0075", "controller.heading_source=gyro"]).odometry_drift_m < faulty.odometry_drift_m
 
 
 def test_shove_moves_the_robot_and_truth_recovers():
@@ -126,11 +137,11 @@ STAGED = ["planner.taut=false", "planner.mutation_rate=0.25", "planner.mutation_
 def test_gyro_heading_survives_the_shove_that_encoders_do_not():
     shove = "faults.push={time_s: 5.0, impulse_Ns: [0.0, 2.0]}"
     bare = "controller.localisation=none"
-    enc = run("s1", [shove, bare, *STAGED])
+    enc = run("s1", [shove, bare, "controller.heading_source=encoders", *STAGED])
     gyro = run("s1", [shove, bare, "controller.heading_source=gyro", *STAGED])
     assert enc.status != "reached"
     assert gyro.status == "reached" and gyro.collisions == 0
-    assert run("s3", ["controller.heading_source=gyro"]).status == "reached"
+    assert run("s3", ["controller.heading_source=encoders"]).status == "reached"
 
 
 def test_kidnapped_it_stops_finds_itself_and_replans():

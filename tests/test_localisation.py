@@ -692,3 +692,22 @@ def test_heard_across_a_cone_a_reading_short_of_the_wall_is_not_used(cone_deg, s
         assert moved("short") > 0.003
     else:
         assert moved("short") == 0.0
+
+
+def test_with_the_gyro_heading_the_wheels_difference_is_learnt_and_a_slide_is_not():
+    # no walls: only the wheels' turn against the gyro's can tell the left wheel is 5 %
+    # larger than the odometry assumes (its encoder reads 1/1.05 of its travel)
+    ekf = SonarEKF((0.0, 0.0, 0.0), MOUNTS, np.zeros((0, 4)), TRACK_M)
+    rng = np.random.default_rng(0)
+    for k in range(250):  # 5 m, weaving gently
+        half = 0.5 * 0.012 * TRACK_M * math.sin(k / 20.0)
+        left, right = 0.02 - half, 0.02 + half
+        ekf.predict(left / 1.05, right, (right - left) / TRACK_M + rng.normal(0.0, 0.002))
+    kl, kr = ekf.scales
+    assert kl / kr == pytest.approx(1.05, abs=0.002)
+    # wheels that turned 0.3 rad otherwise than the gyro saw slid: nothing is learnt,
+    # and the position's variance grows by the slide that implies
+    before, p0 = ekf.scales, ekf.P[0, 0]
+    nu = 0.3 - (kr * 0.02 - kl * 0.02) / TRACK_M
+    assert not ekf.wheels_against_gyro(0.02, 0.02, 0.3)
+    assert ekf.scales == before and ekf.P[0, 0] - p0 == pytest.approx((nu * TRACK_M) ** 2)

@@ -120,6 +120,11 @@ class ControllerConfig(Strict):
     lc: Finite = 10.0
     rc: Finite = 0.5
     pose_source: Literal["odometry", "truth"] = "odometry"
+    # encoders: ARIA's bare wheel difference, which a shove, a slip or a turn in place
+    # among clutter turns unseen; gyro: odometry's rotation from the IMU, the wheels'
+    # difference still learnt against it (gyro-corrected odometry, as ARIA's robots
+    # with a gyro and robot_localization's wheel + IMU fusion). Not the default: with
+    # map error it reaches more goals but touched once where the encoders did not (README)
     heading_source: Literal["encoders", "gyro"] = "encoders"
     # sonar: the odometry is corrected by the sonars against the map (an EKF, see
     # localisation.py); none: dead reckoning alone, as ARIA's bare odometry

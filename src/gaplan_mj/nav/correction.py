@@ -159,3 +159,35 @@ class Correction:
         Hk = Hp[idx]
         PHt = self.P[:, :3] @ Hk.T
         return PHt, Hk @ PHt[:3] + np.diag(R[idx])
+
+    def wheels_against_gyro(self, dl_m: float, dr_m: float, dth_gyro_rad: float) -> bool:
+        """With the gyro as the heading, the wheels' own turn ``(kr dr - kl dl) / b``
+        over the same interval is a measurement of what the gyro turned: the wheel
+        scales' difference is learnt from it (as the encoder heading learns it from the
+        sonars) while the heading itself follows the gyro, which no slip, shove or wrong
+        radius fools. Gated: where the wheels turned otherwise than the body (a slide, a
+        shove) nothing is learnt, and their travel is not trusted either: the position's
+        variance grows by the slide the disagreement implies, so that the sonars may
+        correct it (on ice the filter otherwise held a 20 cm error at rest with every
+        reading gated out). Travel ``dl_m, dr_m`` as the encoders read it [m]. Returns
+        whether the update was made."""
+        if dl_m == 0.0 and dr_m == 0.0:
+            return False
+        b, kl, kr = self.b, float(self.mu[3]), float(self.mu[4])
+        H = np.zeros(5)
+        H[3], H[4] = -dl_m / b, dr_m / b
+        q = self.n.wheel_sigma2_m
+        R = self.n.gyro_sigma_rad**2 + q * (abs(dl_m) * kl * kl + abs(dr_m) * kr * kr) / (b * b)
+        nu = dth_gyro_rad - (kr * dr_m - kl * dl_m) / b
+        PH = self.P @ H
+        S = float(H @ PH) + R
+        if nu * nu > GATE_CHI2 * S:
+            slide2 = (nu * b) ** 2
+            self.P[0, 0] += slide2
+            self.P[1, 1] += slide2
+            return False
+        K = PH / S
+        self.mu = self.mu + K * nu
+        P = self.P - np.outer(K, PH)
+        self.P = 0.5 * (P + P.T)
+        return True

@@ -197,6 +197,8 @@ class SonarEKF(Relocalisation, Correction):
         Q[3, 3] += walk
         Q[4, 4] += walk
         self.P = F @ self.P @ F.T + Q
+        if dth_gyro is not None:
+            self.wheels_against_gyro(dl_m, dr_m, float(dth_gyro))
 
     def expected(self, mu: np.ndarray | None = None):
         """Predicted ranges ``(8,)``, faces, and the ``(8, 3)`` Jacobian on the pose."""
