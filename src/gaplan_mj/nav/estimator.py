@@ -76,8 +76,9 @@ class PoseEstimator:
         #: number.
         self.unmapped: deque[tuple[float, int, float, float]] = deque()
         self._readings = 0
-        near = float(np.max(np.abs(self._cone))) if len(self._cone) else 0.0
-        self._arc = self._cone[np.argsort(np.abs(self._cone), kind="stable")] if near > 0.0 else np.zeros(1)
+        self._mount_rad = mounts[:, 2].tolist()
+        # the cone's rays, the axis first: a far echo is placed on it alone
+        self._arc = self._cone[np.argsort(np.abs(self._cone), kind="stable")] if len(self._cone) else np.zeros(1)
         #: Wheel scales the drive uses: the learnt ones, within what a wheel can be.
         self.drive_scales = (1.0, 1.0)
         self.pose = tuple(pose0)
@@ -184,8 +185,7 @@ class PoseEstimator:
         # the guard counts them; a far one on its axis (at 3 m the cone is 1.6 m wide).
         cp, sp = math.cos(pose[2]), math.sin(pose[2])
         for i in sonars:
-            (mx, my), r = self._mounts[i], float(sonar_m[i])
-            ma = math.atan2(self._mount_cs[i][1], self._mount_cs[i][0])
+            (mx, my), ma, r = self._mounts[i], self._mount_rad[i], float(sonar_m[i])
             k, self._readings = self._readings, self._readings + 1
             for a in (self._arc if r <= ARC_MARK_MAX_M else self._arc[:1]).tolist():
                 bx, by = mx + r * math.cos(ma + a), my + r * math.sin(ma + a)

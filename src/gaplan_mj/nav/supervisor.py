@@ -241,7 +241,8 @@ class Supervisor:
                 keep = self.movers.not_movers(seen)
                 seen, readings = seen[keep], readings[keep]
             marked = self.obstacles.mark(t, seen, readings)
-            self.note(event("marking_unmapped", t, n=n, count=len(seen), cells=marked))
+            # count readings, not points: a near echo is a point a ray of its cone
+            self.note(event("marking_unmapped", t, n=n, count=len(np.unique(readings)), cells=marked))
         new = self.replan(pose, self.obstacles) if self.obstacles is not None else self.replan(pose)
         self._held_by_guard = False
         if new is None or len(new) < 2:
