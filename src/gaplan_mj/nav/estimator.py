@@ -65,8 +65,6 @@ class PoseEstimator:
         mounts = np.asarray(sonar_mounts, float)
         self._mount_arr, self._walls, self._rmax = mounts, np.asarray(walls_xyxy_m, float).reshape(-1, 4), float(sonar_range_m)
         self._cone = np.asarray(cone_rad, float).reshape(-1)
-        self._mounts = mounts[:, :2].tolist()
-        self._mount_cs = list(zip(np.cos(mounts[:, 2]).tolist(), np.sin(mounts[:, 2]).tolist()))
         self._corr = (0.0, 0.0, 0.0)
         self._ekf_l = self._ekf_r = 0.0
         self._gyro_acc = 0.0
@@ -76,7 +74,6 @@ class PoseEstimator:
         #: number.
         self.unmapped: deque[tuple[float, int, float, float]] = deque()
         self._readings = 0
-        self._mount_rad = mounts[:, 2].tolist()
         # the cone's rays, the axis first: a far echo is placed on it alone
         self._arc = self._cone[np.argsort(np.abs(self._cone), kind="stable")] if len(self._cone) else np.zeros(1)
         #: Wheel scales the drive uses: the learnt ones, within what a wheel can be.
@@ -183,13 +180,11 @@ class PoseEstimator:
         # map error, sensor seed 13: three replans into the same box, the guard holding
         # the robot 2 cm short each time). Near ones are placed across the whole cone, as
         # the guard counts them; a far one on its axis (at 3 m the cone is 1.6 m wide).
-        cp, sp = math.cos(pose[2]), math.sin(pose[2])
-        for i in sonars:
-            (mx, my), ma, r = self._mounts[i], self._mount_rad[i], float(sonar_m[i])
+        origins, heads = sonar_rays(pose, self._mount_arr[sonars])
+        for (ox, oy), h, r in zip(origins.tolist(), heads.tolist(), np.asarray(sonar_m, float)[sonars].tolist()):
             k, self._readings = self._readings, self._readings + 1
             for a in (self._arc if r <= ARC_MARK_MAX_M else self._arc[:1]).tolist():
-                bx, by = mx + r * math.cos(ma + a), my + r * math.sin(ma + a)
-                self.unmapped.append((t_s, k, pose[0] + cp * bx - sp * by, pose[1] + sp * bx + cp * by))
+                self.unmapped.append((t_s, k, ox + r * math.cos(h + a), oy + r * math.sin(h + a)))
         while self.unmapped[0][0] < t_s - UNMAPPED_WINDOW_S:
             self.unmapped.popleft()
 
