@@ -132,6 +132,33 @@ def test_echoes_nearer_than_the_map_are_reported_unmapped():
     assert ekf.unmapped.tolist() == [2]
 
 
+def test_an_echo_short_of_a_face_s_end_is_unmapped_though_the_plane_beyond_is_nearer():
+    """Sonar 2's 30 deg cone, from (1, 0.9) heading 0, meets the pillar's west face just
+    above its corner (2, 1.4), 0.99 m off; the face's plane, were it the whole wall,
+    would be 0.86 m off across the cone, so the edge's spread is 0.14 m, and counted
+    both ways (3 sigma of it) a reading 0.25 m short would pass for the map's. But the
+    rays turned either side still read the corner: nothing the map holds is nearer, and
+    the reading is something the map does not hold (TB3's world, a person 0.8 m off
+    read so beside a pillar, was seen moving 0.3 s late, too late to stop short of).
+    5 cm short is still the map's."""
+    from gaplan_mj.nav.raycast import cone_offsets
+
+    cone = cone_offsets(math.radians(15.0))
+    i, pose = 2, (1.0, 0.9, 0.0)
+    probe = SonarEKF(pose, MOUNTS, ROOM, TRACK_M, cone_rad=cone)
+    r, _, _, inc, side, _, _ = probe._expected(None, sides=True)
+    assert r[i] == pytest.approx(0.86 / math.cos(math.radians(30.0)), abs=0.01)  # the 30 deg ray, 3 cm above the corner
+    assert probe.edge_spread(r, inc, side)[i] == pytest.approx(0.138, abs=0.005)
+    assert r[i] - side[0][:, i].min() < 0.01
+    for short_m, unmapped in ((0.25, True), (0.05, False)):
+        ekf = SonarEKF(pose, MOUNTS, ROOM, TRACK_M, cone_rad=cone)
+        z = np.full(8, np.nan)
+        z[i] = r[i] - short_m
+        ekf.predict(0.0, 0.0)
+        ekf.update(z)
+        assert (i in ekf.unmapped.tolist()) == unmapped
+
+
 def test_at_rest_a_box_in_front_of_the_sonars_does_not_lose_the_robot():
     # held up by a box the map does not hold, four front sonars read 0.25 m: the pose
     # the filter has explains everything else, and the wide check at rest must say so

@@ -34,16 +34,12 @@ import numpy as np
 from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cone_cast, cone_plane_ranges
 from .correction import AMBIGUOUS_STEPS, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation, Sweep
+from .views import DISTRUST_OFF, DISTRUST_ON, REJECT_EMA, SonarTrust  # noqa: F401 (their old home)
 
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
 #: A sweep with fewer readings the map explains than this says nothing about being lost.
 JUDGE_MIN_READINGS = 3
-#: Sonar distrust: the moving average's weight, and the reject shares at which a
-#: sonar is left out and taken back (hysteresis).
-REJECT_EMA = 0.05
-DISTRUST_ON = 0.5
-DISTRUST_OFF = 0.2
 #: Sonar noise estimate: residuals kept (about 10 sweeps), and its ceiling [m].
 NOISE_WINDOW = 64
 NOISE_CAP_M = 0.12
@@ -114,12 +110,10 @@ class SonarEKF(Relocalisation, Correction):
         self.used = 0
         self.rejected = 0
         self.relocalisations = 0
-        #: Per sonar: the share of its recent echoes that failed the gate (a moving
-        #: average over about 20 sweeps), and whether it is left out for it.
-        self.reject_rate = np.zeros(len(self.m))
+        self.trust = SonarTrust(len(self.m))  # each sonar's reject rate, and whether it is left out
         self._resid: list[float] = []
         self.sonar_sigma_m = noise.sonar_sigma_m
-        self.distrusted = np.zeros(len(self.m), bool)
+        self.distrusted = self.trust.distrusted
         #: Indices of the last sweep's echoes that no mapped wall explains (nearer).
         self.unmapped = np.zeros(0, int)
         #: Per sonar, where across its cone [rad off the axis] the map's wall that
@@ -323,7 +317,11 @@ class SonarEKF(Relocalisation, Correction):
             self.explained_lead[ok] = (hit - (self.mu[2] + self.m[:, 2]))[ok]
         # echoes from nearer than any mapped wall (or where the map has none): something
         # the map does not hold, if the filter knows where it is
-        near = z < rf - np.maximum(UNMAPPED_MIN_M, 3.0 * np.sqrt(Sd))
+        # the map's nearest range within the doubt: an edge counts one way, only a side
+        # ray reading nearer explains a nearer echo (a cone whose nearest ray meets a
+        # face's end reads the corner, whatever the face's plane would give beyond it)
+        nearer = np.maximum(rf - np.where(np.isfinite(side[0]), side[0], self.rmax).min(axis=0), 0.0)
+        near = z < rf - nearer - np.maximum(UNMAPPED_MIN_M, 3.0 * np.sqrt(Sd - spread * spread))
         # at grazing incidence the map's range swings with the pose: only an echo well
         # short of it says something is there
         grazing_near = (inc >= self.n.max_incidence_rad) & (z < GRAZING_SHORT * rf)
@@ -331,9 +329,9 @@ class SonarEKF(Relocalisation, Correction):
         self._learn_noise(np.abs(nu[ok]))
         # a sonar whose echoes keep failing the gate sees something the map does not
         # hold (the floor, from a tilted body; a box left in the corridor): its rare
-        # readings that pass, by coincidence, are not to be trusted either
-        self.reject_rate[cand] += REJECT_EMA * ((~ok[cand]).astype(float) - self.reject_rate[cand])
-        self.distrusted = np.where(self.reject_rate > DISTRUST_ON, True, np.where(self.reject_rate < DISTRUST_OFF, False, self.distrusted))
+        # readings that pass, by coincidence, are not to be trusted either, until the
+        # robot has moved on from where it saw that
+        self.distrusted = self.trust.judge(cand, ~ok, self.mu[:3])
         n_pass = int(ok.sum())
         idx = np.flatnonzero(ok & ~self.distrusted)
         self.used += len(idx)
