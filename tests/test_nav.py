@@ -101,7 +101,7 @@ def test_guard_waits_for_a_mover_but_not_for_good():
     round; the depot's robot stood 100 s beside a box, far-wall noise read as a
     person). A moment of not waiting in between does not restart the count; the cap
     letting go does."""
-    from gaplan_mj.nav.guard import GUARD_MAX_WAIT_S
+    from gaplan_mj.nav.guard import GUARD_FREE_S, GUARD_MAX_WAIT_S
 
     assert GUARD_MAX_WAIT_S == 10.0
     g = SonarGuard(np.zeros((8, 3)), decel_mps2=0.75, replan_distance_m=0.3)
@@ -118,9 +118,39 @@ def test_guard_waits_for_a_mover_but_not_for_good():
     g.reset()
     for k in range(int(round(9.0 / dt))):
         assert g.judge(k * dt, dt, 0.0, 0.0, False, False, waiting=True) is None
-    assert g.judge(9.0, dt, 0.5, 0.0, False, False, waiting=True) is None  # the cap lets go
+    for k in range(int(round(GUARD_FREE_S / dt))):  # the cap lets go, for a second at speed
+        assert g.judge(9.0 + k * dt, dt, 0.5, 0.0, False, False, waiting=True) is None
     for k in range(int(round(9.0 / dt))):
-        assert g.judge(9.02 + k * dt, dt, 0.0, 0.0, False, False, waiting=True) is None
+        assert g.judge(10.02 + k * dt, dt, 0.0, 0.0, False, False, waiting=True) is None
+
+
+def test_guard_gives_up_on_creeping_held_or_waiting_with_a_sweep_at_speed_now_and_then():
+    """The cap at 0 but for one sweep in fifty at 0.03 m/s, the robot is never still
+    `GUARD_STUCK_S` in a row, and half the time something near reads as moving: still
+    the slow sweeps add up, and at `GUARD_MAX_WAIT_S` + ``wait_s`` = 12 s it is held
+    up, said once. A second at speed (`GUARD_FREE_S`) between starts the count again;
+    so does a new path (`reset`); stopping or a path done is not creeping."""
+    from gaplan_mj.nav.guard import GUARD_FREE_S, GUARD_MAX_WAIT_S
+
+    assert (GUARD_MAX_WAIT_S, GUARD_FREE_S) == (10.0, 1.0)
+    dt = 0.02
+    g = SonarGuard(np.zeros((8, 3)), decel_mps2=0.75, replan_distance_m=0.3)
+
+    def sweeps(t0_s, n, cap_mps=None, **kw):
+        out = []
+        for k in range(n):
+            t = t0_s + (k + 1) * dt
+            cap = (0.03 if k % 50 == 49 else 0.0) if cap_mps is None else cap_mps
+            ev = g.judge(t, dt, cap, 0.0, kw.get("stopping", False), False, waiting=(k // 100) % 2 == 1)
+            if ev is not None:
+                out.append((round(t, 2), ev["held"]))
+        return out
+
+    assert sweeps(0.0, 700) == [(12.0, "creeping for 12.0 s")]  # 12 s of slow sweeps; then 2 s more, counting again
+    g.reset()
+    assert sweeps(0.0, 500) == [] and sweeps(10.0, 50, cap_mps=0.5) == [] and sweeps(11.0, 550) == []
+    g.reset()
+    assert sweeps(0.0, 500) == [] and sweeps(10.0, 200, stopping=True) == [] and sweeps(14.0, 100) == []
 
 
 def test_guard_remembers_a_near_echo_that_falls_between_the_rays():

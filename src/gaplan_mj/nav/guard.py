@@ -48,6 +48,13 @@ GUARD_MEMORY_S = 1.0
 GUARD_SLOW_MPS = 0.05
 GUARD_OFF_PATH_SHARE = 0.5
 GUARD_OFF_PATH_S = 0.5
+#: Slowed below `GUARD_SLOW_MPS` for `GUARD_MAX_WAIT_S` plus ``wait_s`` in all, waiting
+#: or not, with no stretch of `GUARD_FREE_S` [s] at speed between, the robot is held up
+#: too, though never still for long: s1 with map error, sensor stream 18, crept 32 s
+#: along a clutter box heard at a cone's edge (15 cm in all, cap 0 but for a sweep
+#: now and then, the box's echoes read as moving half the time) while the filter
+#: drifted 9 cm from the truth beside it.
+GUARD_FREE_S = 1.0
 
 
 def guard_arcs(mounts: np.ndarray, n: int = 7) -> list[tuple[int, list[tuple[float, float, float, float]]]]:
@@ -101,6 +108,7 @@ class SonarGuard:
         self._held_s = 0.0
         self._still_s = 0.0  # held still by the cap, in a row, waiting or not [s]
         self._off_s = 0.0
+        self._slow_s = self._free_s = 0.0  # slowed by the cap in all, and at speed since [s]
         # the near echoes' arcs, world frame: per reading, its time [s] and (7, 2) [m]
         self._mem: deque[tuple[float, np.ndarray]] = deque()
         # every sonar's arc, robot frame (the guard sonars' for the memory, all of them
@@ -209,8 +217,21 @@ class SonarGuard:
                 held = f"{abs(crosstrack_m):.3f} m off its path for {self._off_s:.1f} s"
         else:
             self._off_s = 0.0
+        held = held or self._creeping(dt_s, v_cap_mps < GUARD_SLOW_MPS and not stopping and not path_done)
         return None if held is None else event("guard_stop", t_s, ahead_m=self.ahead_m, held=held)
+
+    def _creeping(self, dt_s: float, slow: bool) -> str | None:
+        """How long the robot has crept, once that is `GUARD_MAX_WAIT_S` plus ``wait_s``:
+        slow sweeps add up, `GUARD_FREE_S` at speed in a row starts again."""
+        self._free_s = 0.0 if slow else self._free_s + dt_s
+        if self._free_s >= GUARD_FREE_S:
+            self._slow_s = 0.0
+        self._slow_s += dt_s if slow else 0.0
+        if self._slow_s < GUARD_MAX_WAIT_S + self.wait_s - 1e-9:  # summed sweeps, to rounding
+            return None
+        crept, self._slow_s = self._slow_s, 0.0  # said once: the stop that follows is not slow
+        return f"creeping for {crept:.1f} s"
 
     def reset(self) -> None:
         """A new path: the timers start again."""
-        self._held_s = self._off_s = self._still_s = 0.0
+        self._held_s = self._off_s = self._still_s = self._slow_s = self._free_s = 0.0
