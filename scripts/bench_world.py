@@ -96,18 +96,23 @@ def overrides(walkers: list[dict], extra: list[str] = ()) -> list[str]:
     return ([f"world.walkers={json.dumps(walkers)}"] if walkers else []) + list(extra)
 
 
-def outcome(line: dict, walkers: list[dict]) -> dict:
-    """What the table counts, from a trial's summary line."""
+def outcome(line: dict, walkers: list[dict], goal_tolerance_m: float) -> dict:
+    """What the table counts, from a trial's summary line. The goal is reached when the
+    robot stopped on it believing so and truly stands within ``goal_tolerance_m`` of
+    it (``sim.goal_tolerance``): a "collision" status says nothing of that, and a
+    false goal keeps its reach time."""
     if line.get("status") in ("error", "bad_input"):
         raise SystemExit(f"bench_world: {line['trial']['id']}: {line.get('error')}")
     sim = line["sim"]
     walked = sim.get("walker_collisions", 0)
     wall_hits = sim["collisions"] - walked
     avoidable = walked - sim.get("walker_collisions_unavoidable", 0)
+    goal = sim["reach_time_s"] is not None and sim["final_distance_m"] <= goal_tolerance_m
     return {"status": line["status"], "reach_time_s": sim["reach_time_s"], "collisions": sim["collisions"],
+            "goal_reached": goal,
             # the issue's success: the goal reached, no wall touched, no touch of a walker
             # the robot could have avoided by stopping
-            "success": sim["reach_time_s"] is not None and wall_hits == 0 and avoidable == 0,
+            "success": goal and wall_hits == 0 and avoidable == 0,
             "walker_collisions": walked, "walker_collisions_robot_still": sim.get("walker_collisions_robot_still", 0),
             "walker_collisions_unavoidable": sim.get("walker_collisions_unavoidable", 0), "avoidable_collisions": avoidable,
             "waits": sim["waits"], "wait_time_s": sim["wait_time_s"],
@@ -119,7 +124,8 @@ def outcome(line: dict, walkers: list[dict]) -> dict:
 def run_draws(scen: str, draws: list[list[dict]], extra: list[str] = (), workers: int = 2) -> list[dict]:
     """The outcome of ``scen`` with each draw of walkers, on a pool of ``workers``."""
     runs = [(SC / f"{scen}.yaml", overrides(w, extra)) for w in draws]
-    return [outcome(ln, w) for ln, w in zip(run_all(runs, workers), draws)]
+    tol = load_scenario(SC / f"{scen}.yaml").sim.goal_tolerance
+    return [outcome(ln, w, tol) for ln, w in zip(run_all(runs, workers), draws)]
 
 
 def row(scen: str, err: str, n: int, rows: list[dict], base: dict) -> str:
@@ -138,7 +144,7 @@ def row(scen: str, err: str, n: int, rows: list[dict], base: dict) -> str:
         return f"{sum(bool(test(r)) for r in rows)}/{k}"
     return (f"| {scen} | {err} | {n} | {len(ok)}/{k} | {clean}/{k} | {count(lambda r: r['avoidable_collisions'] > 0)} | "
             f"{count(lambda r: r['walker_collisions_unavoidable'] > 0)} | {count(lambda r: r['walker_collisions_robot_still'] > 0)} | "
-            f"{count(lambda r: r['reach_time_s'] is None)} | {count(lambda r: r['collisions'] > r['walker_collisions'])} | "
+            f"{count(lambda r: not r['goal_reached'])} | {count(lambda r: r['collisions'] > r['walker_collisions'])} | "
             f"{med('min_separation_m', ' m')} | {med('time_within_0_45_s', ' s')} | {med('time_within_1_2_s', ' s')} | "
             f"{med('waits', '', 'g')} | {med('replans', '', 'g')} | {statistics.median(lost) if lost else math.nan:.1f} s |")
 
@@ -159,7 +165,7 @@ def main() -> int:
     if not set(errors) <= {"off", "on"}:
         raise SystemExit(f"--map-error: {a.map_error!r}; give off, on, or off,on")
     doc: dict = {"seeds": a.seeds, "behaviour": a.behaviour, "overrides": a.set, "rows": {}}
-    plan_rows: list[tuple[str, str, int, str, list[list[dict]], list[str]]] = []  # scenario, error, walkers, key, draws, extra
+    plan_rows: list[tuple[str, str, int, str, list[list[dict]], list[str], float]] = []  # scenario, error, walkers, key, draws, extra, goal tolerance
     for scen in a.scenarios.split(","):
         scn = load_scenario(SC / f"{scen}.yaml")
         pb = build_problem(scn)
@@ -167,20 +173,20 @@ def main() -> int:
         for err in errors:
             extra = list(a.set) + ([MAP_ERROR] if err == "on" else [])
             tag = "" if err == "off" else " map_error"
-            plan_rows.append((scen, err, 0, f"{scen}{tag} 0", [[]], extra))
+            plan_rows.append((scen, err, 0, f"{scen}{tag} 0", [[]], extra, scn.sim.goal_tolerance))
             for n in counts:
                 draws = [crossings(pb, pr.path_xy_m, limits_from(scn.controller), n, np.random.default_rng(1000 * n + seed), a.behaviour)
                          for seed in range(a.seeds)]
-                plan_rows.append((scen, err, n, f"{scen}{tag} {n}", draws, extra))
+                plan_rows.append((scen, err, n, f"{scen}{tag} {n}", draws, extra, scn.sim.goal_tolerance))
     # every run of every row on one pool, in order
-    lines = iter(run_all([(SC / f"{scen}.yaml", overrides(w, extra)) for scen, _, _, _, draws, extra in plan_rows for w in draws], a.workers))
+    lines = iter(run_all([(SC / f"{scen}.yaml", overrides(w, extra)) for scen, _, _, _, draws, extra, _ in plan_rows for w in draws], a.workers))
     print("| scenario | map error | walkers | success | reached, nothing touched | avoidable collision | touched, too late to stop | "
           "walked into, standing | not reached | wall touched | min separation (median) | time within 0.45 m (median) | "
           "time within 1.2 m (median) | waits (median) | replans (median) | time lost (median) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     base = None
-    for scen, err, n, key, draws, _ in plan_rows:
-        rows = [outcome(next(lines), w) for w in draws]
+    for scen, err, n, key, draws, _, tol in plan_rows:
+        rows = [outcome(next(lines), w, tol) for w in draws]
         base = rows[0] if n == 0 else base
         doc["rows"][key] = rows
         print(row(scen, err, n, rows, base), flush=True)
