@@ -219,8 +219,9 @@ class StubEstimator:
     can_relocalise = False
     unmapped = ()
 
-    def __init__(self, pose):
+    def __init__(self, pose, position_sigma_m: float = 0.0):
         self.pose = pose
+        self.position_sigma_m = position_sigma_m
 
 
 def test_supervisor_stop_replan_and_give_up():
@@ -268,6 +269,31 @@ def test_supervisor_reaches_or_docks_at_the_end():
     assert sup.settle(5.0, 0.002, 1.0, 1.0, est, 1.0, lambda: None) and not sup.docking  # 5 cm/s: rolling
     assert sup.settle(5.0 + DOCK_AFTER_S, 0.002, 0.0, 0.0, est, 1.0, lambda: None) and sup.docking
     assert sup.events[-1].kind == "docking" and sup.events[-1]["distance_m"] == pytest.approx(math.hypot(0.02, 0.06))
+
+
+def test_the_goal_is_called_reached_within_the_tolerance_less_two_sigmas():
+    """Tolerance 5 cm. Believing itself 2.1 cm from the goal, a robot whose position
+    sigma is 0.5 cm calls it reached (5 - 2 x 0.5 = 4 cm); one whose sigma is 1.5 cm
+    (2 cm) does not, and docks; with a sigma of 3 cm it asks itself for 1 cm
+    (`ARRIVE_FLOOR_M`), and stands within half that (the approach's arrive). The
+    report's p_leader never docks: its goal is the tolerance whatever the sigma."""
+    from gaplan_mj.nav.supervisor import ARRIVE_FLOOR_M, ARRIVE_SIGMAS
+
+    assert (ARRIVE_SIGMAS, ARRIVE_FLOOR_M) == (2.0, 0.01)
+
+    def end(sigma_m, ctrl_type="pid"):
+        sup = Supervisor(ControllerConfig(rotate_first=False, type=ctrl_type), (3.0, 0.0), 0.05, 0.02, LIM)
+        sup.follow(straight())
+        sup.follower.ghost.i = sup.follower.ghost.n
+        est = StubEstimator((2.979, 0.0, 0.0), sigma_m)
+        going = sup.settle(5.0, 0.002, 0.0, 0.0, est, 1.0, lambda: None)
+        going = going and sup.settle(5.0 + DOCK_AFTER_S, 0.002, 0.0, 0.0, est, 1.0, lambda: None)
+        return sup.status, sup.docking, sup.approach.arrive
+
+    assert end(0.005) == ("reached", False, pytest.approx(0.02))
+    assert end(0.015) == ("not_reached", True, pytest.approx(0.01))
+    assert end(0.03) == ("not_reached", True, pytest.approx(0.005))
+    assert end(0.03, "p_leader")[0] == "reached"
 
 
 class SettlingStub(StubEstimator):

@@ -199,6 +199,14 @@ class PoseEstimator:
     # ---------------------------------------------------------------- at rest
 
     @property
+    def position_sigma_m(self) -> float:
+        """The filter's doubt of the position [m]: the larger axis of its 1-sigma
+        ellipse (0 without a filter, whose dead reckoning claims none)."""
+        if self.ekf is None:
+            return 0.0
+        return float(np.sqrt(max(np.linalg.eigvalsh(self.ekf.P[:2, :2])[-1], 0.0)))
+
+    @property
     def can_relocalise(self) -> bool:
         return self.ekf is not None
 

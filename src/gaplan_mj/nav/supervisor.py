@@ -26,6 +26,13 @@ from .obstacle_layer import ObstacleLayer
 #: At rest this long at the path's end but outside the goal tolerance, the robot
 #: turns to the goal and creeps onto it [s].
 DOCK_AFTER_S = 0.5
+#: The robot calls the goal reached only within the tolerance less this many of its
+#: position sigmas (it is judged by where it truly stands), but never asks itself for
+#: nearer than `ARRIVE_FLOOR_M` [m], about as near as docking creeps (s1 with map
+#: error stopped believing itself 2.1 cm from the goal, its estimate 3.8 cm off, and
+#: stood 5.9 cm from it; docked to 0.3 cm, another stream reached it).
+ARRIVE_SIGMAS = 2.0
+ARRIVE_FLOOR_M = 0.01
 #: Seconds at most the robot waits at rest for its estimate to settle over the sweeps
 #: it relocalises with (five sweeps' worth of readings, 1.6 s when one transducer fires
 #: every 40 ms); one at a time, the corrections seldom settle sooner, and what the
@@ -168,7 +175,11 @@ class Supervisor:
         if self.follower.done and not self.stopping:
             bx, by, bth = est.pose
             d = math.hypot(bx - self.gx, by - self.gy)
-            if d <= self.tol and at_rest:
+            # p_leader keeps the report's law, which never docks: its goal is the tolerance
+            doubt = 0.0 if self.ctrl.type == "p_leader" else ARRIVE_SIGMAS * est.position_sigma_m
+            accept = max(min(ARRIVE_FLOOR_M, self.tol), self.tol - doubt)
+            self.approach.arrive = min(0.5 * self.tol, 0.5 * accept)
+            if d <= accept and at_rest:
                 if self.heading is None or abs(wrap(self.heading - bth)) <= self.heading_tol:
                     if not self._confirmed(t_s, est):
                         self._end_rest_since = t_s  # off the goal after this, it docks DOCK_AFTER_S on
