@@ -294,6 +294,17 @@ def test_the_goal_is_called_reached_within_the_tolerance_less_two_sigmas():
     assert end(0.015) == ("not_reached", True, pytest.approx(0.01))
     assert end(0.03) == ("not_reached", True, pytest.approx(0.005))
     assert end(0.03, "p_leader")[0] == "reached"
+    # docking since 5.5 s, but standing within the tolerance ARRIVE_STALL_S on: it creeps no nearer
+    from gaplan_mj.nav.supervisor import ARRIVE_STALL_S
+
+    sup = Supervisor(ControllerConfig(rotate_first=False), (3.0, 0.0), 0.05, 0.02, LIM)
+    sup.follow(straight())
+    sup.follower.ghost.i = sup.follower.ghost.n
+    est = StubEstimator((2.979, 0.0, 0.0), 0.03)
+    t = [5.0 + k * 0.1 for k in range(int((DOCK_AFTER_S + ARRIVE_STALL_S) / 0.1) + 3)]
+    going = [sup.settle(tk, 0.002, 0.0, 0.0, est, 1.0, lambda: None) for tk in t]
+    assert sup.status == "reached" and going[-1] is False
+    assert sup.reached_at_s == pytest.approx(5.0 + DOCK_AFTER_S + ARRIVE_STALL_S, abs=0.25)  # settled on 0.1 s steps
 
 
 class SettlingStub(StubEstimator):

@@ -33,6 +33,9 @@ DOCK_AFTER_S = 0.5
 #: stood 5.9 cm from it; docked to 0.3 cm, another stream reached it).
 ARRIVE_SIGMAS = 2.0
 ARRIVE_FLOOR_M = 0.01
+#: Docking, and standing this long [s] within the tolerance, it can creep no nearer
+#: (a centimetre's command is below what the wheels turn for): that is the goal.
+ARRIVE_STALL_S = 2.0
 #: Seconds at most the robot waits at rest for its estimate to settle over the sweeps
 #: it relocalises with (five sweeps' worth of readings, 1.6 s when one transducer fires
 #: every 40 ms); one at a time, the corrections seldom settle sooner, and what the
@@ -115,6 +118,7 @@ class Supervisor:
         self._relocs_seen: int | None = None  # the estimator's relocalisations at the last check at rest
         self._end_rest_since = 0.0
         self._goal_since: float | None = None
+        self._rest_since = 0.0  # at rest at the path's end since [s]
         self.follower: Follower
         self.truth: PathTracker
         self.cmd: Command
@@ -179,7 +183,10 @@ class Supervisor:
             doubt = 0.0 if self.ctrl.type == "p_leader" else ARRIVE_SIGMAS * est.position_sigma_m
             accept = max(min(ARRIVE_FLOOR_M, self.tol), self.tol - doubt)
             self.approach.arrive = min(0.5 * self.tol, 0.5 * accept)
-            if d <= accept and at_rest:
+            if not at_rest:
+                self._rest_since = t_s
+            stalled = self.docking and d <= self.tol and t_s - self._rest_since >= ARRIVE_STALL_S
+            if at_rest and (d <= accept or stalled):
                 if self.heading is None or abs(wrap(self.heading - bth)) <= self.heading_tol:
                     if not self._confirmed(t_s, est):
                         self._end_rest_since = t_s  # off the goal after this, it docks DOCK_AFTER_S on
@@ -200,7 +207,7 @@ class Supervisor:
             if not at_rest or self.docking or self.ctrl.type == "p_leader":
                 self._end_rest_since = t_s
             elif t_s - self._end_rest_since >= DOCK_AFTER_S:
-                self.docking = True
+                self.docking, self._rest_since = True, t_s
                 self.note(event("docking", t_s, distance_m=d))
         return True
 
