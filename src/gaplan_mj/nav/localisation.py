@@ -34,7 +34,7 @@ import numpy as np
 from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cone_cast, cone_plane_ranges
 from .correction import AMBIGUOUS_STEPS, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation, Sweep
-from .views import DISTRUST_OFF, DISTRUST_ON, REJECT_EMA, SonarTrust  # noqa: F401 (their old home)
+from .views import SonarTrust
 
 #: Sweeps in a row with most readings rejected before the filter counts itself lost.
 LOST_TICKS = 5
@@ -113,7 +113,6 @@ class SonarEKF(Relocalisation, Correction):
         self.trust = SonarTrust(len(self.m))  # each sonar's reject rate, and whether it is left out
         self._resid: list[float] = []
         self.sonar_sigma_m = noise.sonar_sigma_m
-        self.distrusted = self.trust.distrusted
         #: Indices of the last sweep's echoes that no mapped wall explains (nearer).
         self.unmapped = np.zeros(0, int)
         #: Per sonar, where across its cone [rad off the axis] the map's wall that
@@ -193,6 +192,11 @@ class SonarEKF(Relocalisation, Correction):
         self.P = F @ self.P @ F.T + Q
         if dth_gyro is not None:
             self.wheels_against_gyro(dl_m, dr_m, float(dth_gyro))
+
+    @property
+    def distrusted(self) -> np.ndarray:
+        """``(8,) bool``: the sonars left out (`SonarTrust`)."""
+        return self.trust.distrusted
 
     def expected(self, mu: np.ndarray | None = None):
         """Predicted ranges ``(8,)``, faces, and the ``(8, 3)`` Jacobian on the pose."""
@@ -331,7 +335,7 @@ class SonarEKF(Relocalisation, Correction):
         # hold (the floor, from a tilted body; a box left in the corridor): its rare
         # readings that pass, by coincidence, are not to be trusted either, until the
         # robot has moved on from where it saw that
-        self.distrusted = self.trust.judge(cand, ~ok, self.mu[:3])
+        self.trust.judge(cand, ~ok, self.mu[:3])
         n_pass = int(ok.sum())
         idx = np.flatnonzero(ok & ~self.distrusted)
         self.used += len(idx)

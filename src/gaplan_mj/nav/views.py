@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from .control import wrap
+
 #: The reject rate's moving average weight (about 20 readings), and the rates at which
 #: a sonar is left out and taken back (hysteresis).
 REJECT_EMA = 0.05
@@ -53,7 +55,7 @@ class SonarTrust:
         x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
         a = self._at
         a[self.distrusted & ~was] = (x, y, th)
-        turned = np.abs((th - a[:, 2] + math.pi) % (2.0 * math.pi) - math.pi)
+        turned = np.abs(wrap(th - a[:, 2]))
         left = self.distrusted & ((np.hypot(x - a[:, 0], y - a[:, 1]) > TRUST_VIEW_M) | (turned > TRUST_VIEW_RAD))
         self.reject_rate[left] = DISTRUST_OFF  # taken back: 10 failures in a row take it out again
         self.distrusted = self.distrusted & ~left
