@@ -738,3 +738,21 @@ def test_with_the_gyro_heading_the_wheels_difference_is_learnt_and_a_slide_is_no
     nu = 0.3 - (kr * 0.02 - kl * 0.02) / TRACK_M
     assert not ekf.wheels_against_gyro(0.02, 0.02, 0.3)
     assert ekf.scales == before and ekf.P[0, 0] - p0 == pytest.approx((nu * TRACK_M) ** 2)
+
+
+def test_the_position_sigma_follows_the_covariance_however_it_is_changed():
+    """The larger axis of the 1-sigma position ellipse, by hand, and again after the
+    covariance is changed in place (as a relocalisation widens it), not only replaced."""
+    from gaplan_mj.nav.estimator import PoseEstimator
+
+    est = PoseEstimator((1.0, 1.0, 0.0), "sonar", "odometry", "encoders", MOUNTS, ROOM, 5.0)
+    P = est.ekf.P
+    P[:2, :2] = [[0.0004, 0.0], [0.0, 0.0001]]
+    assert est.position_sigma_m == pytest.approx(0.02, rel=1e-12)
+    P[0, 0] += 0.0005  # in place: the same array
+    assert est.position_sigma_m == pytest.approx(0.03, rel=1e-12)
+    # [[a, b], [b, a]] has eigenvalues a +- b
+    est.ekf.P = np.diag([0.0005, 0.0005, 1e-4, 1e-4, 1e-4])
+    est.ekf.P[0, 1] = est.ekf.P[1, 0] = 0.0004
+    assert est.position_sigma_m == pytest.approx(0.03, rel=1e-12)
+    assert PoseEstimator((1.0, 1.0, 0.0), "none", "odometry", "encoders", MOUNTS, ROOM, 5.0).position_sigma_m == 0.0

@@ -25,6 +25,10 @@ WHEEL_RADIUS_M = AMIGOBOT.wheel_radius_m
 TRACK_M = AMIGOBOT.track_m
 
 
+#: Beyond this heading error [rad] the pid follower turns before it drives.
+TURN_FIRST_RAD = math.radians(60.0)
+
+
 def wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -265,7 +269,7 @@ class PIDController(_GhostFollower):
         self.d_filt += a * (rate - self.d_filt)
         v = self.ghost.v_mps + c.kp_along * (self.ghost.s_m - s_r)
         align = math.cos(e_psi)
-        v = max(0.0, v * align) if abs(e_psi) < math.radians(60.0) else 0.0
+        v = max(0.0, v * align) if abs(e_psi) < TURN_FIRST_RAD else 0.0
         v = min(v, self.lim.v_max)
         u_ct = c.kp_crosstrack * ct + c.ki_crosstrack * self.integral + c.kd_crosstrack * self.d_filt
         w = v * kappa + c.kp_heading * e_psi - u_ct

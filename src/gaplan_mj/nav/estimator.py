@@ -82,6 +82,7 @@ class PoseEstimator:
         #: Searches at rest that set the pose: a move, or a confirmation that may put it
         #: a step of the search's grid off (7.5 cm), which no wheel turned.
         self.searches = 0
+        self._sigma_key, self._sigma_m = None, 0.0  # `position_sigma_m`'s last answer, and for what
 
     # ---------------------------------------------------------------- every step
 
@@ -204,7 +205,14 @@ class PoseEstimator:
         ellipse (0 without a filter, whose dead reckoning claims none)."""
         if self.ekf is None:
             return 0.0
-        return float(np.sqrt(max(np.linalg.eigvalsh(self.ekf.P[:2, :2])[-1], 0.0)))
+        P = self.ekf.P
+        key = (float(P[0, 0]), float(P[1, 0]), float(P[1, 1]))  # what eigvalsh reads: the lower triangle
+        # asked every step while the robot stands at the path's end, and the covariance
+        # only moves on sweeps: the same three floats give the same eigenvalue
+        if key != self._sigma_key:
+            self._sigma_key = key
+            self._sigma_m = float(np.sqrt(max(np.linalg.eigvalsh(P[:2, :2])[-1], 0.0)))
+        return self._sigma_m
 
     @property
     def can_relocalise(self) -> bool:

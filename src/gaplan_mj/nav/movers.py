@@ -205,7 +205,9 @@ class YieldRule:
         a wait begins. ``pose``: the believed ``(x, y, theta)``."""
         v = max(0.0, v_mps)
         stop_m = v * LATENCY_S + v * v / (2.0 * self.decel)
-        a = np.nan_to_num(watch.approach)
+        # nan (no approach known) fails every comparison below, as 0 would: no
+        # nan_to_num, which cost more than the rest of the rule (approaches are finite)
+        a = watch.approach
         x, y = watch.point_xy[:, 0], watch.point_xy[:, 1]
         ahead = x - stop_m - FRONT_M
         hit = (a > MOVER_MPS) & (ahead > KEEP_M) & (ahead < YIELD_AHEAD_M) & (np.abs(y) < YIELD_SIDE_M)

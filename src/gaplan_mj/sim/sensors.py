@@ -155,19 +155,20 @@ class GyroModel:
         self.walk = math.radians(cfg.gyro_bias_walk_dps) * math.sqrt(self.dt)
         #: The bias now [rad/s].
         self.bias = 0.0 if self.ideal else float(rng.normal(0.0, math.radians(cfg.gyro_bias_dps)))
-        self._chunk = np.zeros((0, 2))
+        self._chunk: list[list[float]] = []
         self._i = 0
 
     def rate(self, true_radps: float) -> float:
         if self.ideal:
             return true_radps
         if self._i >= len(self._chunk):
-            self._chunk = self.rng.normal(0.0, 1.0, (GYRO_CHUNK, 2))
+            # Python floats, the same values: a numpy row unpacked every step costs more
+            self._chunk = self.rng.normal(0.0, 1.0, (GYRO_CHUNK, 2)).tolist()
             self._i = 0
         w, b = self._chunk[self._i]
         self._i += 1
-        self.bias += self.walk * float(b)
-        return true_radps + self.bias + self.sigma * float(w)
+        self.bias += self.walk * b
+        return true_radps + self.bias + self.sigma * w
 
 
 class Sensors:
