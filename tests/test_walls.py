@@ -92,6 +92,28 @@ def test_contacts_with_pooled_walls_are_counted():
     assert touched
 
 
+def test_a_wall_touched_before_the_next_refresh_collides_as_in_the_whole_map():
+    """The robot pushed 0.45 m into a wall that stood 0.6 m from its axle when the slots
+    were filled, never driving far enough for another refresh: the slot kept the walls'
+    collision bits (`walls.TOUCH_M`), so it stops at the wall exactly as the scene with
+    every box does; one left out would let it through."""
+    grid = _depot()
+    start = np.array([0.15 + 0.6, 2.0])  # the depot's west wall's face is x = 0.15 there
+    pooled, whole = Plant(build_scene(grid, start, np.pi)), Plant(build_scene(grid, start, np.pi, pool=False))
+    touched = [False, False]
+    q = []
+    for i, plant in enumerate((pooled, whole)):
+        plant.push((-40.0, 0.0))
+        for _ in range(1500):
+            plant.step()
+            touched[i] |= plant.touching_walls()
+        q.append(plant.data.qpos.copy())
+    assert touched == [True, True]
+    assert pooled.pool.refreshes == 1  # the slots were filled once, at the start
+    assert q[0][0] > 0.15 + 0.15  # stopped at the wall, not through it
+    assert np.array_equal(q[0], q[1])
+
+
 def test_initial_slots_by_hand():
     boxes = np.array([[0, 0, 1, 1], [10, 0, 11, 1], [0, 3, 1, 4]], float)
     assert walls.boxes_within(boxes, 0.5, 0.5, 2.6).tolist() == [0, 2]

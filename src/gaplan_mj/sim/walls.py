@@ -15,7 +15,12 @@ whole map gives (`tests/test_walls.py` drives both scenes side by side, bit for 
 The slots are static geoms that move, so the world body's compile-time bounding-volume
 tree would be stale: a pooled scene turns MuJoCo's midphase off and its broadphase
 pairs the world with each body, geom by geom, through the bitmask and bounding-sphere
-filters — a few hundred cheap tests for a handful of geoms near the robot.
+filters. Of the hundreds of boxes a sonar can reach only the few within `TOUCH_M` of
+the axle can meet the body before the next refresh, so only their slots keep the
+walls' collision bits; the others are rays' alone (a rangefinder or ``mj_multiRay``
+does not read the bits), and the bitmask test drops them first. On the linorobot lab
+(985 slots) that halves MuJoCo's step; the contacts are the ones every box colliding
+gives, bit for bit (`tests/test_walls.py`).
 """
 
 from __future__ import annotations
@@ -34,6 +39,10 @@ REFRESH_M = 0.5
 #: Beyond the sonar cutoff: the transducers' largest offset from the axle (0.155 m)
 #: rounded up, plus the refresh travel and a margin [m].
 REACH_EXTRA_M = 0.2 + REFRESH_M + 0.05
+#: Boxes within this of the axle when the slots are filled can be touched before the
+#: next refresh: the body's circumradius (0.189 m) rounded up, plus the refresh travel
+#: and a margin [m]. Farther ones are left out of collision detection.
+TOUCH_M = 0.2 + REFRESH_M + 0.05
 #: Where a slot with no box waits: far outside any map, under the floor [m].
 PARKED_XYZ_M = (-1.0e4, -1.0e4, -10.0)
 PARKED_HALF_M = 0.01
@@ -69,8 +78,7 @@ class WallPool:
     """
 
     def __init__(self, model: mujoco.MjModel, slot_geoms: np.ndarray, boxes_xyxy_m: np.ndarray, height_m: float, reach: float):
-        self._m = model
-        self.slots = np.asarray(slot_geoms, int)
+        self._bind(model, slot_geoms)
         b = np.asarray(boxes_xyxy_m, float).reshape(-1, 4)
         self._boxes = b
         half_z = 0.5 * float(height_m)
@@ -94,10 +102,15 @@ class WallPool:
         """How many slots a refresh at ``(x, y)`` [m] fills."""
         return len(boxes_within(self._boxes, x_m, y_m, self.reach))
 
-    def rebind(self, model: mujoco.MjModel, slot_geoms: np.ndarray) -> None:
-        """Fill another model's slots from now on (a grown scene); refresh before stepping."""
+    def _bind(self, model: mujoco.MjModel, slot_geoms: np.ndarray) -> None:
         self._m = model
         self.slots = np.asarray(slot_geoms, int)
+        # the walls' collision bits, as the scene compiled them (every slot alike)
+        self._bits = (model.geom_contype[self.slots].max(initial=0), model.geom_conaffinity[self.slots].max(initial=0))
+
+    def rebind(self, model: mujoco.MjModel, slot_geoms: np.ndarray) -> None:
+        """Fill another model's slots from now on (a grown scene); refresh before stepping."""
+        self._bind(model, slot_geoms)
         self._at = (math.inf, math.inf)
 
     def refresh(self, x_m: float, y_m: float) -> bool:
@@ -115,6 +128,12 @@ class WallPool:
         m.geom_size[idle] = PARKED_HALF_M
         m.geom_rbound[idle] = math.sqrt(3.0) * PARKED_HALF_M
         m.geom_aabb[idle, 3:] = PARKED_HALF_M
+        touch = np.zeros(len(near), bool)
+        touch[boxes_within(self._boxes[near], x_m, y_m, TOUCH_M)] = True
+        m.geom_contype[used] = np.where(touch, self._bits[0], 0)
+        m.geom_conaffinity[used] = np.where(touch, self._bits[1], 0)
+        m.geom_contype[idle] = 0
+        m.geom_conaffinity[idle] = 0
         self.active = near
         self._at = (x_m, y_m)
         self.refreshes += 1
