@@ -5,14 +5,18 @@ errand reached, collisions, tracking and pose error.
     python scripts/bench_sensors.py --set robot.sensors.sonar_cone_deg=0 --out F    # MobileSim's one ray per sonar
     python scripts/bench_sensors.py --first-seed 10 --seeds 10 --out F          # held-out sensor streams 10-19
     python scripts/bench_sensors.py --sensors realistic --map-error on           # the map-error rows alone
+    python scripts/bench_sensors.py --scenarios pairs --map-error off --seeds 3  # the shared maps' fixed pairs
 
 Ideal sensors (``robot.sensors.ideal: true``) fire all eight sonars every tick, exactly,
 with the true yaw rate; the realistic defaults fire one transducer every 40 ms with
 noise, dropouts and specular misses, and a gyro with noise and a drifting bias
 (`gaplan_mj.sim.sensors`). Realistic rows run ``--seeds`` sensor streams
 (``robot.sensors.seed``) on the same plan; map error is ``world.map_error``'s defaults
-(walls shifted up to 3 cm, 20 clutter boxes; seed 0). Prints a Markdown table of
-medians (max over runs for the error columns) and writes the runs.
+(walls shifted up to 3 cm, 20 clutter boxes; seed 0). ``pairs`` among ``--scenarios``
+stands for every fixed pair of the shared ROS and MovingAI maps
+(``scenarios/benchmark_pairs.yaml``), each driven as a scenario of its own with the
+defaults. Prints a Markdown table of medians (max over runs for the error columns)
+and writes the runs.
 """
 
 from __future__ import annotations
@@ -20,13 +24,32 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import tempfile
 from pathlib import Path
+
+import yaml
 
 from gaplan_mj.sweep.engines import run_all
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results" / "bench_sensors.json"
 MAP_ERROR = "world.map_error={wall_shift_m: 0.03, clutter: 20, seed: 0}"
+
+
+def pair_scenarios(folder: Path) -> dict[str, Path]:
+    """Every fixed pair of the shared maps as a scenario file in ``folder``: name ->
+    path (``<map> pair <i>``; the map's path made absolute, the pairs' margin kept)."""
+    spec = yaml.safe_load((ROOT / "scenarios" / "benchmark_pairs.yaml").read_text())
+    out = {}
+    for name, m in spec["maps"].items():
+        mp = dict(m["map"])
+        mp["file"] = str((ROOT / "scenarios" / mp["file"]).resolve())
+        for i, pr in enumerate(m["pairs"]):
+            f = folder / f"{name}_pair{i}.yaml"
+            f.write_text(yaml.safe_dump({"map": mp, "units": spec.get("units", "metres"), "start": pr["start"], "goal": pr["goal"],
+                                         "robot": {"margin": spec.get("margin_m", 0.03)}}))
+            out[f"{name} pair {i}"] = f
+    return out
 
 
 def outcome(line: dict, overrides: list[str]) -> dict:
@@ -52,8 +75,18 @@ def main() -> int:
     ap.add_argument("--map-error", default="off,on", help="which rows: off, on or both (off,on)")
     a = ap.parse_args()
     kinds = set(a.sensors.split(","))
+    tmp = tempfile.TemporaryDirectory(prefix="gaplan_pairs_")
+    files = {k: ROOT / "scenarios" / f"{k}.yaml" for k in a.scenarios.split(",") if k != "pairs"}
+    names = []
+    for k in a.scenarios.split(","):
+        if k == "pairs":
+            pairs = pair_scenarios(Path(tmp.name))
+            files.update(pairs)
+            names += list(pairs)
+        else:
+            names.append(k)
     cases = []
-    for scen in a.scenarios.split(","):
+    for scen in names:
         for err in [e == "on" for e in a.map_error.split(",")]:
             extra = ([MAP_ERROR] if err else []) + a.set
             if "ideal" in kinds:
@@ -61,9 +94,10 @@ def main() -> int:
             if "realistic" in kinds:
                 cases.append((scen, err, "realistic", [[f"robot.sensors.seed={k}", *extra] for k in range(a.first_seed, a.first_seed + a.seeds)]))
     # every run is a trial of the sweep engine (the CLI's run, seeded by its scenario)
-    runs = [(ROOT / "scenarios" / f"{scen}.yaml", ov) for scen, _, _, ovs in cases for ov in ovs]
+    runs = [(files[scen], ov) for scen, _, _, ovs in cases for ov in ovs]
     lines = iter(run_all(runs, a.workers))
     results = [[outcome(next(lines), ov) for ov in ovs] for _, _, _, ovs in cases]
+    tmp.cleanup()
     doc: dict = {"seeds": a.seeds, "first_seed": a.first_seed, "overrides": a.set, "rows": []}
     print("| scenario | map error | sensors | reached | with a collision | reach time (median) | max crosstrack | rms crosstrack (median) | max pose error |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
