@@ -27,6 +27,7 @@ from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
 from gaplan_mj.sim import simulate, start_yaw, world_scene
 from gaplan_mj.sim.plant import Plant
+from gaplan_mj.sim.sensors import reads_rangefinders
 from gaplan_mj.nav.profile import limits_from, profile
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,16 +51,18 @@ def cases(quick: bool):
 
 def bare_rtf(scn, pb, path_xy_m, seconds: float = 4.0) -> tuple[float, int]:
     """Real-time factor of the scene stepping alone: the plant's step (MuJoCo and the
-    wall pool's upkeep), sensors on every log tick, a gentle constant torque."""
+    wall pool's upkeep), MuJoCo's sensors on the log ticks where the loop asks for them
+    (its rangefinders read: one ray, ideal sensors, walkers), a gentle constant torque."""
     prof = profile(path_xy_m, limits_from(scn.controller))
     scene = world_scene(scn, pb.cspace.grid, prof.xy_m[0], start_yaw(scn, prof))
     plant = Plant(scene)
     every = max(1, int(round(1.0 / (scn.sim.log_hz * plant.dt))))
+    sensing = reads_rangefinders(scn.robot.sensors) or bool(scn.world.walkers)
     plant.actuate(0.03, 0.03)
     n = int(seconds / plant.dt)
     t = time.perf_counter()
     for k in range(n):
-        tick = k % every == 0
+        tick = k % every == 0 and sensing
         plant.step(sense=tick)
         if tick:
             plant.sonar()

@@ -33,7 +33,7 @@ class SimLog:
     wheel_meas_radps: np.ndarray  # (N, 2)
     wheel_angle_rad: np.ndarray  # (N, 2)
     sonar_m: np.ndarray  # (N, 8), -1 where nothing within 5 m
-    gyro_z_radps: np.ndarray
+    gyro_z_radps: np.ndarray  # (N,) the body's true yaw rate at the tick (the gyro's, without its errors)
 
 
 @dataclass

@@ -84,6 +84,11 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     v_cap = w_cap = math.inf
     on_replan = sw.guard.reset if sw.guard is not None else _nothing
     walkers = Walkers(scn.world.walkers, dt, s.stop_speed, lim.decel, plant.sonar_mounts, sensors.sonar.cone) if scn.world.walkers else None
+    # MuJoCo's sensors on a tick only where something reads them: its rangefinders (the
+    # sonars' one ray, the walkers' look). Across a cone the sonars cast their own rays,
+    # and a step that computes eight rangefinders against every wall box costs a
+    # SLAM map's scene several plain steps
+    mj_sensing = sensors.sonar.reads_rangefinders or walkers is not None
     if viewer:
         plant.open_viewer()
     t0, step, next_progress = time.perf_counter(), 0, 1.0
@@ -101,14 +106,14 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
             if step in faults.steps:
                 for ev in faults.before_step(step, t, plant):
                     sup.note(ev)
-            plant.step(sense=tick)
+            plant.step(sense=tick and mj_sensing)
             if step in faults.steps:
                 faults.after_step(step, plant)
             if tick:
                 sonar = sensors.sweep(t, plant, faults)
                 v_cap, w_cap = _sweep(t, every * dt, sonar, sw, sup, drive.v)
                 log.row(t, (tx, ty, tth), est.odom.pose, est.pose, sup.follower.reference_xy(), (drive.target_l, drive.target_r), (wl, wr), (phl, phr),
-                        sensors.sonar.hold(sonar), ct_true, cmd.heading_err, drive.v, drive.w, plant.gyro_logged())
+                        sensors.sonar.hold(sonar), ct_true, cmd.heading_err, drive.v, drive.w, yaw_rate)
                 plant.sync_viewer()
             if plant.touching_walls():
                 sup.note(hits.touch(t, tx, ty))

@@ -49,6 +49,13 @@ SONAR_PERIOD_S = 0.04
 GYRO_CHUNK = 500
 
 
+def reads_rangefinders(cfg) -> bool:
+    """Whether the sonars' readings (``robot.sensors`` ``cfg``) come from MuJoCo's
+    rangefinders, which a sensing step computes (ideal sensors, one ray a sonar), or,
+    across a cone, from rays cast for the transducers that fired alone."""
+    return bool(cfg.ideal) or len(cone_offsets(cfg.cone_half_rad)) == 1
+
+
 class SonarModel:
     """What the sonars report at each tick.
 
@@ -70,6 +77,7 @@ class SonarModel:
         self.period = SONAR_PERIOD_S
         #: ``(K,)`` [rad] the rays across the cone, as turns off the axis (``[0]``: one ray)
         self.cone = cone_offsets(cfg.cone_half_rad)
+        self.reads_rangefinders = reads_rangefinders(cfg)
         #: the firing order (``robot.sensors.polling``), the next place in it, and how
         #: many have fired
         self._seq = np.asarray(cfg.polling, int)
@@ -87,9 +95,8 @@ class SonarModel:
         nothing) on the axes and the true ``pose``; or, with ``cone(idx) -> (range (k,),
         incidence (k,))`` (`Plant.sonar_cone` over `cone`), from what it hears across the
         cones of those that fired."""
-        raw = np.asarray(raw_m, float)
         if self.ideal:
-            return raw.copy()
+            return np.array(raw_m, float)
         due = int(math.floor(t_s / self.period + 1e-9)) + 1  # fires at 0, period, 2 period, ...
         out = np.full(self.n, np.nan)
         k = min(due - self._fired, len(self._seq))
@@ -102,7 +109,7 @@ class SonarModel:
             r, inc = cone(idx)
             out[idx] = self._corrupt(r, inc)
         else:
-            r = raw[idx]
+            r = np.asarray(raw_m, float)[idx]
             out[idx] = self._corrupt(r, self._incidence(idx, pose, r) if (r > 0.0).any() else np.zeros(len(r)))
         return out
 
@@ -182,7 +189,10 @@ class Sensors:
         self.gyro = GyroModel(cfg, plant.dt, srng)
 
     def sweep(self, t_s: float, plant, faults) -> np.ndarray:
-        """A tick's readings ``(8,)`` [m] (nan: not fired), the faults' noise on them."""
+        """A tick's readings ``(8,)`` [m] (nan: not fired), the faults' noise on them.
+        The rangefinders are read only if the readings come from them (the plant's
+        sensing step computed them then)."""
         cone = self.sonar.cone
-        heard = self.sonar.read(t_s, plant.sonar(), plant.true_pose(), lambda idx: plant.sonar_cone(idx, cone))
+        raw = plant.sonar() if self.sonar.reads_rangefinders else None
+        heard = self.sonar.read(t_s, raw, plant.true_pose(), lambda idx: plant.sonar_cone(idx, cone))
         return faults.sonar(heard, plant.sonar_range_m)
