@@ -756,3 +756,48 @@ def test_the_position_sigma_follows_the_covariance_however_it_is_changed():
     est.ekf.P[0, 1] = est.ekf.P[1, 0] = 0.0004
     assert est.position_sigma_m == pytest.approx(0.03, rel=1e-12)
     assert PoseEstimator((1.0, 1.0, 0.0), "none", "odometry", "encoders", MOUNTS, ROOM, 5.0).position_sigma_m == 0.0
+
+
+def test_the_filters_casts_go_compiled_once_numpy_has_spent_their_price(monkeypatch):
+    """A sweep's casts are numpy's until this process has spent `COMPILE_AFTER_S` on
+    them, the compiled kernels' after (`raycast.rented`); either way the filter's
+    predictions are the same floats, through the depot's wall index and against the
+    room's walls near the robot, the cone's rays and the side rays included."""
+    from gaplan_mj.nav import raycast
+
+    walls, pb = _depot_walls()
+    free = np.argwhere(pb.cspace.free_cells)
+    rng = np.random.default_rng(3)
+    lo, h = np.asarray(pb.grid.origin_xy_m), pb.grid.resolution_m
+    depot_poses = [(*(lo + (c[::-1] + 0.5) * h), a) for c, a in zip(free[rng.integers(len(free), size=30)], rng.uniform(-3, 3, 30))]
+    room_poses = [(x, y, a) for x, y, a in zip(rng.uniform(0.3, 3.7, 30), rng.uniform(0.3, 1.3, 30), rng.uniform(-3, 3, 30))]
+    cone = raycast.cone_offsets(math.radians(15.0))
+
+    def predictions(walls_xyxy, poses):
+        out = []
+        for pose in poses:
+            ekf = SonarEKF(pose, MOUNTS, walls_xyxy, TRACK_M, cone_rad=cone)
+            r, face, H, inc, side, _, hit = ekf._expected(None, sides=True)
+            out += [r, face, H, inc, side[0], side[1], hit]
+        return out
+
+    monkeypatch.setattr(raycast, "_rent_s", [0.0])
+    monkeypatch.setattr(raycast, "COMPILE_AFTER_S", math.inf)
+    by_numpy = predictions(walls, depot_poses) + predictions(ROOM, room_poses)
+    assert raycast._rent_s[0] > 0.0  # numpy's time was counted
+    monkeypatch.setattr(raycast, "COMPILE_AFTER_S", 0.0)
+    compiled = predictions(walls, depot_poses) + predictions(ROOM, room_poses)
+    assert len(by_numpy) == len(compiled) == 7 * 60
+    for a, b in zip(by_numpy, compiled):
+        assert np.array_equal(np.asarray(a).view(np.uint8), np.asarray(b).view(np.uint8))
+    assert np.isfinite(by_numpy[0]).any()
+
+    calls = []
+    cast = raycast.rented(lambda o, a: calls.append("numpy") or (o, a), lambda o, a: calls.append("compiled") or (o, a))
+    monkeypatch.setattr(raycast, "COMPILE_AFTER_S", 1e-6)
+    monkeypatch.setattr(raycast, "_rent_s", [0.0])
+    cast(None, None)
+    while raycast._rent_s[0] < 1e-6:  # a cast this quick may take less than the price
+        cast(None, None)
+    cast(None, None)
+    assert calls[0] == "numpy" and calls[-1] == "compiled" and calls.count("compiled") == 1

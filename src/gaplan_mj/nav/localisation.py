@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cone_cast, cone_plane_ranges
+from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cast_rays_many, cone_cast, cone_plane_ranges, rented
 from .correction import AMBIGUOUS_STEPS, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation, Sweep
 from .views import SonarTrust
@@ -103,6 +103,11 @@ class SonarEKF(Relocalisation, Correction):
         self._near = self.walls
         self._near_at = None
         self._index = WallIndex(self.walls) if len(self.walls) > INDEX_MIN_BOXES else None
+        index, rmax = self._index, self.rmax
+        if index is not None:
+            self._ray_cast = rented(lambda o, a: index.cast(o, a, rmax), lambda o, a: index.cast_each(o, a, rmax, compiled=True))
+        else:  # against the walls near the robot (`_boxes_near`, refreshed before each cast)
+            self._ray_cast = rented(lambda o, a: cast_rays(o, a, self._near, rmax), lambda o, a: cast_rays_many(o, a, self._near, rmax, compiled=True))
         self.lost_ticks = 0
         #: Sweeps in a row that disagreed with the estimate, failed relocalisations
         #: included: how long the filter has not known where it is.
@@ -255,11 +260,9 @@ class SonarEKF(Relocalisation, Correction):
     def _cast(self, origins: np.ndarray, phi: np.ndarray, x: float, y: float):
         """What the sonars with axes at ``origins (k, 2)``, ``phi (k,)`` read of the map:
         `cone_cast`'s range, face and the heading of the ray that met it."""
-        if self._index is not None:
-            index, rmax = self._index, self.rmax
-            return cone_cast(lambda o, a: index.cast(o, a, rmax), origins, phi, self.cone)
-        near = self._boxes_near(x, y)
-        return cone_cast(lambda o, a: cast_rays(o, a, near, self.rmax), origins, phi, self.cone)
+        if self._index is None:
+            self._boxes_near(x, y)
+        return cone_cast(self._ray_cast, origins, phi, self.cone)
 
     def edge_spread(self, r: np.ndarray, incidence_rad: np.ndarray, side_m=None) -> np.ndarray:
         """``(8,)`` [m] how far each predicted ray ``r`` (`expected` at the estimate)

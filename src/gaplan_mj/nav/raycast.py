@@ -6,6 +6,7 @@ floats."""
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -151,6 +152,30 @@ def cast_rays(origins_xy_m: np.ndarray, angles_rad: np.ndarray, boxes_xyxy_m: np
 #: relocalisation's search. A sweep's handful stays in numpy (numba's import and a
 #: kernel's first load cost more than a short run's whole drive).
 COMPILED_MIN_RAYS = 20_000
+
+
+#: The filter's casts (a sweep's few dozen rays, a thousand times a run) go to the
+#: compiled kernels once numpy has spent this long [s] on them in this process: about
+#: what numba's import and the kernels' first load cost. Renting until the rent has
+#: paid the price costs at most twice what the better choice, made in hindsight, would:
+#: a short run never pays for numba, a long run on a SLAM map (a cast through the
+#: wall index is most of a millisecond in numpy) or a sweep's worker does once.
+COMPILE_AFTER_S = 0.5
+_rent_s = [0.0]  # numpy's time on `rented` casts so far, this process
+
+
+def rented(numpy_cast, compiled_cast):
+    """``(origins (k, 2), angles (k,)) -> (range, face)``: ``numpy_cast`` until this
+    process has spent `COMPILE_AFTER_S` in such casts, then ``compiled_cast``, which
+    must give the same floats (the kernels of `raycast_jit` do, bit for bit)."""
+    def cast(origins_xy_m, angles_rad):
+        if _rent_s[0] >= COMPILE_AFTER_S:
+            return compiled_cast(origins_xy_m, angles_rad)
+        t = time.perf_counter()
+        out = numpy_cast(origins_xy_m, angles_rad)
+        _rent_s[0] += time.perf_counter() - t
+        return out
+    return cast
 
 
 def compiled_for(n_rays: int, compiled: bool | None = None) -> bool:
