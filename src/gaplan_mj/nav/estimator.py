@@ -126,7 +126,11 @@ class PoseEstimator:
         ekf = self.ekf
         mask = np.zeros(len(z), bool)
         if ekf is None:
-            return echo & (z < self._map_ranges() - UNMAPPED_MIN_M)
+            # cast for the echoes alone (one transducer fires at a time, most ticks none)
+            idx = np.flatnonzero(echo)
+            if len(idx):
+                mask[idx] = z[idx] < self._map_ranges(idx) - UNMAPPED_MIN_M
+            return mask
         if not ekf.lost_for:
             mask[ekf.unmapped] = True
         return mask & echo
@@ -140,9 +144,10 @@ class PoseEstimator:
             return np.full(len(self._mount_arr), np.nan)
         return ekf.explained_lead.copy()
 
-    def _map_ranges(self) -> np.ndarray:
-        """``(8,)`` [m] the map's ranges across each sonar's cone from the belief (inf: none)."""
-        origins, angles = sonar_rays(self.pose, self._mount_arr)
+    def _map_ranges(self, idx: np.ndarray) -> np.ndarray:
+        """``(k,)`` [m] the map's ranges across the cones of the sonars ``idx`` from the
+        belief (inf: none)."""
+        origins, angles = sonar_rays(self.pose, self._mount_arr[idx])
         near = self._walls[boxes_within(self._walls, self.pose[0], self.pose[1], self._rmax + 0.5)]
         return cone_cast(lambda o, a: cast_rays(o, a, near, self._rmax), origins, angles, self._cone)[0]
 
