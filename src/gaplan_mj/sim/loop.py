@@ -81,14 +81,9 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     sup = leg_supervisor(mission.goal)
     drive, track, hits = DriveBase(lim, c, plant.torque_limit_Nm), Crosstrack(), Collisions()
     n_max, every, log = _ticks(s, dt)
-    v_cap = w_cap = math.inf
     on_replan = sw.guard.reset if sw.guard is not None else _nothing
     walkers = Walkers(scn.world.walkers, dt, s.stop_speed, lim.decel, plant.sonar_mounts, sensors.sonar.cone) if scn.world.walkers else None
-    # MuJoCo's sensors on a tick only where something reads them: its rangefinders (the
-    # sonars' one ray, the walkers' look). Across a cone the sonars cast their own rays,
-    # and a step that computes eight rangefinders against every wall box costs a
-    # SLAM map's scene several plain steps
-    mj_sensing = sensors.sonar.reads_rangefinders or walkers is not None
+    v_cap, w_cap, mj_sensing = math.inf, math.inf, _mujoco_senses(sensors, walkers)
     if viewer:
         plant.open_viewer()
     t0, step, next_progress = time.perf_counter(), 0, 1.0
@@ -132,6 +127,14 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
         plant.close()
     wall_s = time.perf_counter() - t0
     return _result(sup, sw, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission, walkers)
+
+
+def _mujoco_senses(sensors: Sensors, walkers: Walkers | None) -> bool:
+    """Whether a tick's physics step computes MuJoCo's sensors: only where something
+    reads its rangefinders (the sonars' one ray, ideal sensors, the walkers' look).
+    Across a cone the sonars cast their own rays, and a step that computes eight
+    rangefinders against every wall box costs a SLAM map's scene several plain steps."""
+    return sensors.sonar.reads_rangefinders or walkers is not None
 
 
 def _ticks(s, dt_s: float) -> tuple[int, int, TickLog]:
