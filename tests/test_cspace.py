@@ -139,3 +139,29 @@ def test_near_queries_in_blocks_are_the_whole_query(monkeypatch):
         np.testing.assert_array_equal(cs.clearance_near(pts), whole, err_msg=f"NEAR_BLOCK={block}")
     ex = exact_clearance(g, pts)
     assert (whole >= ex - 1e-9).all() and (whole[ex == 0.0] == 0.0).all() and (ex == 0.0).sum() > 100
+
+
+@pytest.mark.parametrize("h_m", [0.5, 0.05])
+def test_exact_clearance_is_brute_force_and_the_same_floats_whatever_squares_it_asks_first(h_m, monkeypatch):
+    """`CSpace.clearance_exact` against every blocked square, at random points and at
+    points on the cells' edges and corners (where many squares tie): within rounding of
+    the brute force, and bit for bit the same whether the tree is asked for 1, 4, 16 or
+    64 squares before the ball query finds the rest (`EXACT_K`)."""
+    import gaplan_mj.grid.cspace as cspace_mod
+
+    g = random_grid(h_m, seed=5, p=0.15)
+    cs = CSpace(g, 0.21, "sparse")
+    rng = np.random.default_rng(4)
+    w, h = g.size_m
+    pts = np.column_stack([rng.uniform(1.0, 1.0 + w, 3000), rng.uniform(-2.0, -2.0 + h, 3000)])
+    pts[:1000] = np.asarray(g.origin_xy_m) + np.round((pts[:1000] - g.origin_xy_m) / h_m) * h_m  # lattice corners
+    pts[1000:1500, 0] = g.origin_xy_m[0] + np.round((pts[1000:1500, 0] - g.origin_xy_m[0]) / h_m) * h_m  # on cell edges
+    got = {}
+    for k in (1, 4, 16, 64):
+        monkeypatch.setattr(cspace_mod, "EXACT_K", k)
+        got[k] = cs.clearance_exact(pts)
+    for k in (1, 16, 64):
+        assert np.array_equal(got[k], got[4]), k
+    ex = exact_clearance(g, pts)
+    np.testing.assert_allclose(got[4], ex, rtol=0, atol=1e-12)
+    assert (ex == 0.0).sum() > 200 and (ex > h_m).sum() > 100

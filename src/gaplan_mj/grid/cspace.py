@@ -65,6 +65,9 @@ DENSE_MAX_NODES = 2**26
 DENSE_FINE_MAX_NODES = 2**24
 #: Points per block of `CSpace.clearance_near` (a few tens of MB of temporaries).
 NEAR_BLOCK = 1 << 16
+#: Squares `CSpace.clearance_exact` asks the tree for first: any count gives the same floats
+#: (a ball query finds the rest); 4 is 2-3x quicker than 16 on the shared maps' plans.
+EXACT_K = 4
 #: Touching is allowed: overlap means closer than the radius by more than this [m]
 #: (a micron: the dense field is float32, whose resolution at 0.2 m is 1.5e-8 m).
 EPS_M = 1e-6
@@ -275,26 +278,25 @@ class CSpace:
         """Exact distance [m] from each point ``(N, 2)`` to the nearest blocked square
         (or the outside), 0 inside them: ``(N,)`` float64.
 
-        The 16 nearest boundary squares by centre give an upper bound ``u`` (distances
-        to real squares); the true nearest square has its centre within
-        ``u + h / sqrt(2)``, so every square whose centre lies that close is looked at:
-        the 16 already, and a ball query for the rare points whose 16 do not reach
-        that far."""
+        The `EXACT_K` nearest boundary squares by centre give an upper bound ``u``; the
+        true nearest has its centre within ``u + h / sqrt(2)``, so every square whose
+        centre lies that close is looked at: a ball query where those do not reach it."""
         p = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
         if len(p) == 0:
             return np.zeros(0)
         h = self.resolution_m
-        k = int(min(16, len(self._centres)))
+        k = int(min(EXACT_K, len(self._centres)))
         dc, idx = self._tree.query(p, k=k, workers=_workers(len(p)))
         dc, idx = dc.reshape(len(p), -1), idx.reshape(len(p), -1)
         e = np.maximum(np.abs(p[:, None, :] - self._centres[idx]) - 0.5 * h, 0.0)
         d = np.sqrt((e * e).sum(axis=2)).min(axis=1)
         reach = d + h / math.sqrt(2.0)
         short = np.flatnonzero((dc[:, -1] <= reach) & (k < len(self._centres)))
-        for i in short:  # rare: a point among many boundary squares
-            near = self._centres[self._tree.query_ball_point(p[i], reach[i] + 1e-9)]
-            e1 = np.maximum(np.abs(p[i] - near) - 0.5 * h, 0.0)
-            d[i] = min(d[i], float(np.sqrt((e1 * e1).sum(axis=1)).min()))
+        if short.size:  # (point, square) pairs, each point's >= 1 (its nearest's centre)
+            near = self._tree.query_ball_point(p[short], reach[short] + 1e-9)
+            n = np.fromiter((len(v) for v in near), np.intp, len(near))
+            e1 = np.maximum(np.abs(np.repeat(p[short], n, axis=0) - self._centres[np.concatenate(near).astype(np.intp)]) - 0.5 * h, 0.0)
+            d[short] = np.minimum(d[short], np.minimum.reduceat(np.sqrt((e1 * e1).sum(axis=1)), np.cumsum(n) - n))
         return self._zero_in_blocked(p, d)
 
     @property
