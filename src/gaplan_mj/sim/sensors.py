@@ -89,10 +89,11 @@ class SonarModel:
         lo, hi = math.radians(cfg.specular_from_deg), math.radians(cfg.specular_full_deg)
         self._spec = (lo, max(hi, lo + 1e-9))
 
-    def read(self, t_s: float, raw_m: np.ndarray, pose, cone=None) -> np.ndarray:
+    def read(self, t_s: float, raw_m: np.ndarray | None, pose, cone=None) -> np.ndarray:
         """``(8,)`` [m]: the readings of the transducers that fired by ``t_s`` since the
         last tick (nan for the others), from the simulator's exact ranges ``raw_m`` (-1:
-        nothing) on the axes and the true ``pose``; or, with ``cone(idx) -> (range (k,),
+        nothing; None where `reads_rangefinders` is false: it is not read) on the axes
+        and the true ``pose``; or, with ``cone(idx) -> (range (k,),
         incidence (k,))`` (`Plant.sonar_cone` over `cone`), from what it hears across the
         cones of those that fired."""
         if self.ideal:
