@@ -25,9 +25,8 @@ import yaml
 from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
-from gaplan_mj.sim import simulate, start_yaw, world_scene
+from gaplan_mj.sim import mujoco_senses, simulate, start_yaw, world_scene
 from gaplan_mj.sim.plant import Plant
-from gaplan_mj.sim.sensors import reads_rangefinders
 from gaplan_mj.nav.profile import limits_from, profile
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,7 +56,7 @@ def bare_rtf(scn, pb, path_xy_m, seconds: float = 4.0) -> tuple[float, int]:
     scene = world_scene(scn, pb.cspace.grid, prof.xy_m[0], start_yaw(scn, prof))
     plant = Plant(scene)
     every = max(1, int(round(1.0 / (scn.sim.log_hz * plant.dt))))
-    sensing = reads_rangefinders(scn.robot.sensors) or bool(scn.world.walkers)
+    sensing = mujoco_senses(scn)
     plant.actuate(0.03, 0.03)
     n = int(seconds / plant.dt)
     t = time.perf_counter()

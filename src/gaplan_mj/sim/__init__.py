@@ -4,7 +4,7 @@ MuJoCo's ``MjData``), the faults, and the closed loop that runs the robot's soft
 
 from .faults import world_scene
 from .log import SimLog, SimResult
-from .loop import simulate, start_yaw
+from .loop import mujoco_senses, simulate, start_yaw
 from .plant import SONAR_NAMES, sonar_poses
 
-__all__ = ["SONAR_NAMES", "SimLog", "SimResult", "simulate", "sonar_poses", "start_yaw", "world_scene"]
+__all__ = ["SONAR_NAMES", "SimLog", "SimResult", "mujoco_senses", "simulate", "sonar_poses", "start_yaw", "world_scene"]

@@ -26,7 +26,7 @@ from ..nav.profile import PathProfile, limits_from, profile
 from .faults import FaultSchedule, world_scene
 from .log import COLLISIONS_LISTED, Collisions, Crosstrack, SimResult, TickLog
 from .plant import Plant
-from .sensors import Sensors
+from .sensors import Sensors, reads_rangefinders
 from .walkers import Walkers
 from .scene import Scene
 
@@ -83,7 +83,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     n_max, every, log = _ticks(s, dt)
     on_replan = sw.guard.reset if sw.guard is not None else _nothing
     walkers = Walkers(scn.world.walkers, dt, s.stop_speed, lim.decel, plant.sonar_mounts, sensors.sonar.cone) if scn.world.walkers else None
-    v_cap, w_cap, mj_sensing = math.inf, math.inf, _mujoco_senses(sensors, walkers)
+    v_cap, w_cap, mj_sensing = math.inf, math.inf, mujoco_senses(scn)
     if viewer:
         plant.open_viewer()
     t0, step, next_progress = time.perf_counter(), 0, 1.0
@@ -129,12 +129,12 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     return _result(sup, sw, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission, walkers)
 
 
-def _mujoco_senses(sensors: Sensors, walkers: Walkers | None) -> bool:
-    """Whether a tick's physics step computes MuJoCo's sensors: only where something
-    reads its rangefinders (the sonars' one ray, ideal sensors, the walkers' look).
-    Across a cone the sonars cast their own rays, and a step that computes eight
-    rangefinders against every wall box costs a SLAM map's scene several plain steps."""
-    return sensors.sonar.reads_rangefinders or walkers is not None
+def mujoco_senses(scn: Scenario) -> bool:
+    """Whether a run's tick steps compute MuJoCo's sensors: only where something reads
+    its rangefinders (the sonars' one ray, ideal sensors, the walkers' look). Across a
+    cone the sonars cast their own rays, and a step that computes eight rangefinders
+    against every wall box costs a SLAM map's scene several plain steps."""
+    return reads_rangefinders(scn.robot.sensors) or bool(scn.world.walkers)
 
 
 def _ticks(s, dt_s: float) -> tuple[int, int, TickLog]:

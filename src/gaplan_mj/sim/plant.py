@@ -4,9 +4,10 @@ motor torques, steps the physics, and answers the simulation's own questions (th
 pose, contacts with the walls) that no robot component may ask.
 
 MuJoCo's sensors are computed on sensing steps only, which the loop asks for on the
-ticks where something reads the rangefinders (`gaplan_mj.sim.sensors.reads_rangefinders`,
-the walkers' look): eight rays against every wall box each 2 ms step would triple the
-cost of a step, and on a SLAM map's scene one sensing step costs several plain ones.
+ticks where something reads the rangefinders (`gaplan_mj.sim.loop.mujoco_senses`: one
+ray, ideal sensors, walkers): eight rays against every wall box each 2 ms step would
+triple the cost of a step, and on a SLAM map's scene one sensing step costs several
+plain ones.
 The encoders are read straight from the wheel joints, the very values the
 ``jointpos``/``jointvel`` sensors report.
 """
