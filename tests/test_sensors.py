@@ -187,3 +187,29 @@ def test_with_the_cone_heard_a_small_box_on_the_path_is_not_driven_into():
         got[cone] = plan_and_drive(scn)[2]
     assert got[0.0].collisions >= 1
     assert got[30.0].collisions == 0 and got[30.0].reached and got[30.0].replans
+
+
+# strict: when a change mends them, this fails, and the README's "known failures" and
+# this mark go together
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known failure (README, 'On the shared maps'): the filter's sideways "
+                   "doubt in the open against the path's 2 cm from the walls")
+@pytest.mark.parametrize("map_name", ["dao_arena", "nav2_depot"])
+def test_the_shared_maps_longest_pairs_are_driven_untouched_with_the_scenarios_own_stream(map_name):
+    """The longest fixed pair of the dao arena (16.4 m) and of the depot (19.2 m), driven
+    as the CLI drives them (the scenario's own sensor stream), reach the goal untouched
+    with under 6 cm of pose error. Today they do not: the arena's estimate walks 22 cm
+    sideways along a staircase wall and the body touches it (22.1 s); the depot's stops
+    7.6 cm from the goal, believing it there."""
+    import yaml
+
+    from gaplan_mj.config import parse_scenario
+    from gaplan_mj.run import plan_and_drive
+
+    spec = yaml.safe_load((SCENARIOS / "benchmark_pairs.yaml").read_text())
+    m = spec["maps"][map_name]
+    pair = max(m["pairs"], key=lambda p: p["shortest_m"])
+    scn = parse_scenario({"map": m["map"], "units": spec.get("units", "metres"), "start": pair["start"], "goal": pair["goal"],
+                          "robot": {"margin": spec.get("margin_m", 0.03)}}, base_dir=SCENARIOS)
+    r = plan_and_drive(scn)[2]
+    assert r.status == "reached" and r.collisions == 0 and not r.replans
+    assert r.final_distance_m <= scn.sim.goal_tolerance and r.max_pose_error_m < 0.06
