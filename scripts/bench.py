@@ -362,6 +362,31 @@ def ga_over_seeding(rows: list[dict]) -> dict:
                 "median_seeding_ratio": _med(v["seeding_ratio"]), "median_default_ratio": _med(v["default_ratio"])} for k, v in out.items()}
 
 
+def pair_by_pair(rows: list[dict], budgets, other: str = "ompl-bitstar", variant: str = "simplified") -> dict:
+    """Per map set, on the random and ``.scen`` pairs both solve: gaplan ``default``'s
+    length over ``other``'s (``variant``) [%], median, and how many pairs gaplan's is no
+    longer, at each budget (``same_budget``) and at equal wall time (``equal_time``:
+    ``other`` at the smallest budget not below gaplan's actual plan time, so it had at
+    least as long; a run that overran the largest budget is left out)."""
+    by = {}
+    for r in rows:
+        if r["problem_set"] in ("random", "scen") and r["budget_s"] is not None:
+            by[(r["planner"], r["variant"], r["problem"], r["budget_s"])] = r
+    out = defaultdict(lambda: {"same_budget": {}, "equal_time": {}})
+    cells = defaultdict(list)
+    for (planner, _, prob, b), g in by.items():
+        if planner != "gaplan-default" or not g["success"]:
+            continue
+        later = [bb for bb in budgets if bb >= g["plan_time_s"]]
+        for kind, bb in (("same_budget", b), ("equal_time", later[0] if later else None)):
+            o = by.get((other, variant, prob, bb)) if bb is not None else None
+            if o is not None and o["success"]:
+                cells[(g["map_set"], kind, b)].append(g["length_m"] / o["length_m"] - 1.0)
+    for (ms, kind, b), d in cells.items():
+        out[ms][kind][str(b)] = {"pairs": len(d), "median_pct": 100.0 * statistics.median(d), "no_longer": sum(x <= 0.0 for x in d)}
+    return dict(out)
+
+
 def write_logs(rows: list[dict], log_dir: Path, budgets) -> list[str]:
     props = [("time", float), ("solved", bool), ("solution length", float), ("length ratio", float), ("solution clearance", float),
              ("mean clearance", float), ("max curvature", float), ("angle over length", float), ("cusps", int), ("traversal time", float),
@@ -511,6 +536,18 @@ def write_markdown(res: dict, md: Path, img_dir: Path, img_rel: str) -> None:
         if v["pairs"]:
             L.append(f"| {SET_TITLES.get(k, k)} | {v['pairs']} | {v['median_seeding_ratio']:.4f} | {v['median_default_ratio']:.4f} | "
                      f"{v['median_length_change_pct']:+.2f} % | {v['median_time_change_pct']:+.2f} % |")
+    if res.get("pair_by_pair"):
+        L += ["", "## Pair by pair against BIT* + simplify", "",
+              "Random and `.scen` pairs both solve: gaplan `default`'s length over BIT*'s (simplified), median, and in brackets the "
+              "pairs where gaplan's is no longer. *Same budget*: both given the budget (gaplan overruns the small ones, "
+              "\"gaplan time\" above). *Equal time*: BIT* at the smallest budget not below gaplan's actual plan time, so it had "
+              "at least as long.", "",
+              "| map set | pairing | " + " | ".join(f"{b:g} s" for b in budgets) + " |", "| --- | --- |" + " --- |" * len(budgets)]
+        for ms, v in res["pair_by_pair"].items():
+            for kind, label in (("same_budget", "same budget"), ("equal_time", "equal time")):
+                c = [v[kind].get(str(b)) for b in budgets]
+                L.append(f"| {SET_TITLES.get(ms, ms)} | {label} | " + " | ".join(
+                    "—" if x is None else f"{x['median_pct']:+.3f} % ({x['no_longer']}/{x['pairs']})" for x in c) + " |")
     if res.get("errors"):
         L += ["", "## Problems that failed to run", ""] + [f"- {e['problem']}: `{e['error']}`" for e in res["errors"]]
     if res["defects"]:
@@ -538,6 +575,9 @@ def render(src: Path, res_dir: Path, md: Path, img_dir: Path, img_rel: str) -> N
     import shutil
 
     res = json.loads((src / "bench.json").read_text())
+    if "pair_by_pair" not in res:  # a run made before the table was: from its runs
+        runs = [json.loads(line) for line in (src / "bench_runs.jsonl").read_text().splitlines() if line.strip()]
+        res["pair_by_pair"] = pair_by_pair(runs, res["budgets"])
     if "rendered" not in res["command"]:
         res["command"] += f"`, rendered here by `python scripts/bench.py --render {src.relative_to(ROOT) if src.is_relative_to(ROOT) else src}"
     if src.resolve() != res_dir.resolve():
@@ -630,7 +670,7 @@ def main() -> None:
         "maps": {m: {"map_set": MAP_STATE[m].map_set, "cspace_s": MAP_STATE[m].cspace_s, "fixed": counts[m]["fixed"], "random": counts[m]["random"],
                      "scen": counts[m]["scen"], "bitmap_shrink_m": MAP_STATE[m].bitmap.shrink_m if MAP_STATE[m].bitmap else None} for m in names},
         "scen_counts": scen_counts, "end_to_end": e2e, "references": refs, "aggregates": agg, "ga_over_seeding": ga_over_seeding(rows),
-        "below_reference": len(defects), "defects": defects, "errors": errors,
+        "below_reference": len(defects), "defects": defects, "errors": errors, "pair_by_pair": pair_by_pair(rows, budgets),
     }
     res["ompl_logs"] = write_logs(rows, res_dir / "ompl_logs", budgets)
     for s in ("lab", "ros", "movingai"):

@@ -148,13 +148,43 @@ def test_metrics_by_hand():
     assert not path_metrics(cs, wall, 4.9, 0.2, 0.01)["success"]
 
 
-def test_quick_and_out_never_write_docs(tmp_path):
+def _bench_script():
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("gaplan_bench_script", ROOT / "scripts" / "bench.py")
     bench = importlib.util.module_from_spec(spec)
     sys.modules["gaplan_bench_script"] = bench  # dataclasses look their module up there
     spec.loader.exec_module(bench)
+    return bench
+
+
+def test_pair_by_pair_by_hand():
+    """Two random pairs. Pair a: gaplan 10.1 m at 0.1 s in 0.3 s of planning, BIT* 10.0 m
+    at 0.1 s and 10.2 m at 0.5 s (+1 % at the same budget; at equal time BIT* at 0.5 s,
+    the first budget not below 0.3 s: -0.98 %). Pair b: gaplan 5.0 m in 0.05 s, BIT*
+    5.0 m at 0.1 s (0 %, no longer; at equal time the same run). A fixed pair and a failed
+    run are left out; a gaplan run past the largest budget has no equal-time partner."""
+    bench = _bench_script()
+
+    def run(planner, prob, b, length, t=None, ok=True, pset="random", variant="simplified"):
+        return {"planner": planner, "variant": "" if planner.startswith("gaplan") else variant, "problem": prob, "problem_set": pset,
+                "map_set": "ros", "budget_s": b, "length_m": length, "plan_time_s": t if t is not None else b, "success": ok}
+
+    rows = [run("gaplan-default", "a", 0.1, 10.1, 0.3), run("ompl-bitstar", "a", 0.1, 10.0), run("ompl-bitstar", "a", 0.5, 10.2),
+            run("ompl-bitstar", "a", 0.1, 9.0, variant="raw"),
+            run("gaplan-default", "b", 0.1, 5.0, 0.05), run("ompl-bitstar", "b", 0.1, 5.0),
+            run("gaplan-default", "c", 0.1, 1.0, pset="fixed"), run("ompl-bitstar", "c", 0.1, 2.0, pset="fixed"),
+            run("gaplan-default", "d", 0.1, 1.0, ok=False), run("ompl-bitstar", "d", 0.1, 2.0),
+            run("gaplan-default", "e", 0.5, 3.0, 0.9), run("ompl-bitstar", "e", 0.5, 3.3)]
+    out = bench.pair_by_pair(rows, (0.1, 0.5))["ros"]
+    same, equal = out["same_budget"]["0.1"], out["equal_time"]["0.1"]
+    assert same["pairs"] == 2 and same["no_longer"] == 1 and same["median_pct"] == pytest.approx(0.5)
+    assert equal["pairs"] == 2 and equal["no_longer"] == 2 and equal["median_pct"] == pytest.approx(0.5 * (100 * (10.1 / 10.2 - 1)))
+    assert out["same_budget"]["0.5"]["pairs"] == 1 and "0.5" not in out["equal_time"]
+
+
+def test_quick_and_out_never_write_docs(tmp_path):
+    bench = _bench_script()
     docs = (ROOT / "docs").resolve()
     for quick, out in ((True, None), (True, tmp_path), (False, tmp_path)):
         for p in bench.output_paths(quick, out)[:3]:
