@@ -664,7 +664,7 @@ def main() -> None:
     for p in probs:
         counts[p.map_name][p.problem_set] += 1
     res = {
-        "command": "python scripts/bench.py" + (" --quick" if quick else "") + (f" --out {args.out}" if args.out else ""),
+        "command": " ".join(["python scripts/bench.py", *sys.argv[1:]]),  # every option, as run
         "machine": f"{platform.machine()}, Python {platform.python_version()}, {os.cpu_count()} cores, {args.workers} workers",
         "date": time.strftime("%Y-%m-%d"), "ompl": ompl_note, "budgets": list(budgets), "n_runs": len(rows), "wall_s": time.perf_counter() - t_all,
         "maps": {m: {"map_set": MAP_STATE[m].map_set, "cspace_s": MAP_STATE[m].cspace_s, "fixed": counts[m]["fixed"], "random": counts[m]["random"],
