@@ -191,15 +191,16 @@ def test_with_the_cone_heard_a_small_box_on_the_path_is_not_driven_into():
 
 # strict: when a change mends them, this fails, and the README's "known failures" and
 # this mark go together
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known failure (README, 'On the shared maps'): the filter's sideways "
-                   "doubt in the open against the path's 2 cm from the walls")
-@pytest.mark.parametrize("map_name", ["dao_arena", "nav2_depot"])
-def test_the_shared_maps_longest_pairs_are_driven_untouched_with_the_scenarios_own_stream(map_name):
-    """The longest fixed pair of the dao arena (16.4 m) and of the depot (19.2 m), driven
-    as the CLI drives them (the scenario's own sensor stream), reach the goal untouched
-    with under 6 cm of pose error. Today they do not: the arena's estimate walks 22 cm
-    sideways along a staircase wall and the body touches it (22.1 s); the depot's stops
-    7.6 cm from the goal, believing it there."""
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known failures (README, 'On the shared maps' and 'Reach times "
+                   "in MuJoCo'): the sonar filter's estimate drifts beyond the path's 2 cm from the walls")
+@pytest.mark.parametrize("map_name, pair", [("dao_arena", "longest"), ("nav2_depot", "longest"), ("linorobot_lab", 0)])
+def test_the_shared_maps_known_failures_with_the_scenarios_own_stream(map_name, pair):
+    """Fixed pairs of the shared maps, driven as the CLI drives them (the scenario's own
+    sensor stream), reach the goal untouched with under 6 cm of pose error. Today three
+    do not: on the dao arena's longest (16.4 m) the estimate walks 22 cm sideways along a
+    staircase wall and the body touches it (22.1 s); the depot's longest (19.2 m) stops
+    7.6 cm from the goal, believing it there; linorobot_lab's pair 0 runs out of replans
+    with 0.54 m of pose error (README, "Reach times in MuJoCo")."""
     import yaml
 
     from gaplan_mj.config import parse_scenario
@@ -207,7 +208,7 @@ def test_the_shared_maps_longest_pairs_are_driven_untouched_with_the_scenarios_o
 
     spec = yaml.safe_load((SCENARIOS / "benchmark_pairs.yaml").read_text())
     m = spec["maps"][map_name]
-    pair = max(m["pairs"], key=lambda p: p["shortest_m"])
+    pair = max(m["pairs"], key=lambda p: p["shortest_m"]) if pair == "longest" else m["pairs"][pair]
     scn = parse_scenario({"map": m["map"], "units": spec.get("units", "metres"), "start": pair["start"], "goal": pair["goal"],
                           "robot": {"margin": spec.get("margin_m", 0.03)}}, base_dir=SCENARIOS)
     r = plan_and_drive(scn)[2]
