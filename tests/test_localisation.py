@@ -801,3 +801,71 @@ def test_the_filters_casts_go_compiled_once_numpy_has_spent_their_price(monkeypa
         cast(None, None)
     cast(None, None)
     assert calls[0] == "numpy" and calls[-1] == "compiled" and calls.count("compiled") == 1
+
+
+def test_a_reading_the_linear_update_leaves_unexplained_is_used_by_the_iterated_update():
+    """One sonar 35 degrees off a long wall 1 m away (55 degrees of incidence), the
+    heading 0.2 rad in doubt and truly 0.3 rad off. The range is far from linear in
+    the heading (1 / sin): the linear update turns the pose only 0.19 rad, where the ray
+    would still read 13 cm long, beyond the recheck's 3 sigmas, and the reading would
+    be dropped. The iterated update relinearises until it converges, and lands where
+    scipy's minimiser puts the maximum a posteriori of the prior and the reading."""
+    from scipy.optimize import minimize
+
+    from gaplan_mj.nav.correction import RECHECK_SIGMAS
+
+    wall = np.array([[-10.0, 1.0, 10.0, 1.2]])
+    mount = np.array([[0.0, 0.0, math.radians(35.0)]])
+    ekf = SonarEKF((0.0, 0.0, 0.0), mount, wall, TRACK_M, pose_sigma0=(0.01, 0.01, 0.2))
+    z = np.array([1.0 / math.sin(math.radians(35.0) + 0.3)])
+    mu0, P0 = ekf.mu.copy(), ekf.P.copy()
+    r0 = ekf.expected()[0][0]
+    R = (ekf.sonar_sigma_m + 0.01 * r0) ** 2
+    # the linear update by hand, and its recheck
+    H = np.array([0.0, -1.0 / math.sin(math.radians(35.0)), -math.cos(math.radians(35.0)) / math.sin(math.radians(35.0)) ** 2])
+    assert ekf.expected()[2][0] == pytest.approx(H, rel=1e-6)
+    K = P0[:, :3] @ H / (H @ P0[:3, :3] @ H + R)
+    lin = mu0 + K * (z[0] - r0)
+    assert 0.15 < lin[2] < 0.22
+    assert abs(z[0] - ekf.expected(lin)[0][0]) > RECHECK_SIGMAS * math.sqrt(R)
+
+    def cost(mu):
+        d = mu - mu0
+        return d @ np.linalg.solve(P0, d) + (z[0] - ekf.expected(mu)[0][0]) ** 2 / R
+
+    ref = minimize(cost, lin, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-14, "maxiter": 40000, "maxfev": 40000}).x
+    assert ekf.update(z) == 1
+    assert ekf.mu == pytest.approx(ref, abs=2e-4)
+    assert ekf.pose[2] == pytest.approx(0.3, abs=0.02)
+    assert cost(ekf.mu) <= cost(ref) + 1e-6
+
+
+def test_the_iterated_update_does_not_jump_onto_a_nearer_box_to_explain_an_echo():
+    """One ray 60 degrees off a wall 2 m away (2.31 m) reads 1.5 m: something the map
+    does not hold. A mapped pillar 1.5 m off at 64.5 degrees lies just beside the ray,
+    so that a turn of 0.044 rad brings the ray onto it and "explains" the echo to the
+    millimetre. With an edge's spread in the noise (0.3 m) the iterated update's line
+    search finds that pose; the ranges jump 0.75 m on the way there from the prior,
+    and the update is refused."""
+    from gaplan_mj.nav.correction import RECHECK_SIGMAS
+
+    b = math.radians(64.5)
+    cx, cy = 1.5 * math.cos(b), 1.5 * math.sin(b)
+    walls = np.array([[-10.0, 2.0, 10.0, 2.2], [cx - 0.02, cy, cx + 0.06, cy + 0.1]])
+    mount = np.array([[0.0, 0.0, math.radians(60.0)]])
+    ekf = SonarEKF((0.0, 0.0, 0.0), mount, walls, TRACK_M, pose_sigma0=(0.01, 0.01, 0.1))
+    z, idx = np.array([1.5]), np.array([0])
+    r0 = ekf.expected()[0][0]
+    assert r0 == pytest.approx(2.0 / math.sin(math.radians(60.0)))
+    sig = ekf.sonar_sigma_m + 0.01 * r0
+    R = np.array([sig**2 + 0.3**2])
+    # the pose the line search would land on: the pillar, on the same (y) face
+    there = ekf.mu.copy()
+    there[2] = 0.0445
+    r_there, face_there = ekf.expected(there)[:2]
+    assert abs(r_there[0] - 1.5) <= RECHECK_SIGMAS * sig and face_there[0] == 1
+    assert ekf._iterated(z, idx, R) is None
+    # a reading off the wall itself, the heading truly 0.1 rad the other way, is taken
+    z_wall = np.array([2.0 / math.sin(math.radians(60.0) - 0.1)])
+    got = ekf._iterated(z_wall, idx, np.array([sig**2]))
+    assert got is not None and got[0][2] == pytest.approx(-0.1, abs=0.02)

@@ -189,18 +189,9 @@ def test_with_the_cone_heard_a_small_box_on_the_path_is_not_driven_into():
     assert got[30.0].collisions == 0 and got[30.0].reached and got[30.0].replans
 
 
-# strict: when a change mends them, this fails, and the README's "known failures" and
-# this mark go together
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known failures (README, 'On the shared maps' and 'Reach times "
-                   "in MuJoCo'): the sonar filter's estimate drifts beyond the path's 2 cm from the walls")
-@pytest.mark.parametrize("map_name, pair", [("dao_arena", "longest"), ("nav2_depot", "longest"), ("linorobot_lab", 0)])
-def test_the_shared_maps_known_failures_with_the_scenarios_own_stream(map_name, pair):
-    """Fixed pairs of the shared maps, driven as the CLI drives them (the scenario's own
-    sensor stream), reach the goal untouched with under 6 cm of pose error. Today three
-    do not: on the dao arena's longest (16.4 m) the estimate walks 22 cm sideways along a
-    staircase wall and the body touches it (22.1 s); the depot's longest (19.2 m) stops
-    7.6 cm from the goal, believing it there; linorobot_lab's pair 0 runs out of replans
-    with 0.54 m of pose error (README, "Reach times in MuJoCo")."""
+def _fixed_pair_run(map_name: str, pair):
+    """A fixed pair of the shared maps (``"longest"`` or its index), planned and driven
+    as the CLI does (the scenario's own sensor stream): ``(scenario, result)``."""
     import yaml
 
     from gaplan_mj.config import parse_scenario
@@ -211,6 +202,33 @@ def test_the_shared_maps_known_failures_with_the_scenarios_own_stream(map_name, 
     pair = max(m["pairs"], key=lambda p: p["shortest_m"]) if pair == "longest" else m["pairs"][pair]
     scn = parse_scenario({"map": m["map"], "units": spec.get("units", "metres"), "start": pair["start"], "goal": pair["goal"],
                           "robot": {"margin": spec.get("margin_m", 0.03)}}, base_dir=SCENARIOS)
-    r = plan_and_drive(scn)[2]
+    return scn, plan_and_drive(scn)[2]
+
+
+def _assert_clean_reach(scn, r) -> None:
     assert r.status == "reached" and r.collisions == 0 and not r.replans
     assert r.final_distance_m <= scn.sim.goal_tolerance and r.max_pose_error_m < 0.06
+
+
+def test_linorobot_lab_pair_0_is_reached_with_the_iterated_update():
+    """linorobot_lab's first fixed pair, driven as the CLI drives it: reached untouched,
+    no replan, under 6 cm of pose error. Before the iterated update (`Correction.
+    _iterated`) it ran out of replans 0.4-0.54 m off: at 1.84 s one reading turned the
+    heading 0.034 rad the wrong way, and every later reading of the wall 3.5 m out at
+    15 degrees that would have turned it back failed the linear update's recheck."""
+    scn, r = _fixed_pair_run("linorobot_lab", 0)
+    _assert_clean_reach(scn, r)
+
+
+# strict: when a change mends them, this fails, and the README's "known failures" and
+# this mark go together
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known failures (README, 'On the shared maps'): the sonar "
+                   "filter's estimate drifts beyond the path's 2 cm from the walls")
+@pytest.mark.parametrize("map_name, pair", [("dao_arena", "longest"), ("nav2_depot", "longest")])
+def test_the_shared_maps_known_failures_with_the_scenarios_own_stream(map_name, pair):
+    """Fixed pairs of the shared maps, driven as the CLI drives them (the scenario's own
+    sensor stream), reach the goal untouched with under 6 cm of pose error. Today two
+    do not: on the dao arena's longest (16.4 m) the estimate walks 22 cm sideways along a
+    staircase wall and the body touches it (22.1 s); the depot's longest (19.2 m) stops
+    7.6 cm from the goal, believing it there."""
+    _assert_clean_reach(*_fixed_pair_run(map_name, pair))

@@ -1,9 +1,12 @@
 """The sonar EKF's correction step: the readings that passed their own gates are
 checked together (a joint gate), the update is made, and the readings are cast again
-at the pose it gives — an iterated EKF's test — so that an update linearised on one
-face of the walls cannot turn the pose onto another; and before any of it, readings
-that another face within the heading's doubt explains are left out. A mixin of
-`gaplan_mj.nav.localisation.SonarEKF`, which holds the state it reads and sets."""
+at the pose it gives, so that an update linearised on one face of the walls cannot
+turn the pose onto another. Where the linear update leaves a reading unexplained, the
+iterated EKF's update (Gauss-Newton on the prior and the readings) is tried before the
+reading is dropped: off a wall met obliquely the range is far from linear in the
+heading. Before any of it, readings that another face within the heading's doubt
+explains are left out. A mixin of `gaplan_mj.nav.localisation.SonarEKF`, which holds
+the state it reads and sets."""
 
 from __future__ import annotations
 
@@ -34,6 +37,14 @@ AMBIGUOUS_MIN_RAD = 0.01
 #: off a cluttered hall swings from face to face within a tenth of a radian, so the
 #: doubt's ends alone miss the face met in between.
 AMBIGUOUS_STEPS = (0.5, 1.0)
+#: The iterated update's Gauss-Newton steps at most, and the step [m or rad] at which
+#: it has converged.
+ITERATIONS = 8
+ITERATION_TOL = 1e-4
+HALVINGS = 6
+#: Where between the prior and the iterated update the ranges are cast again, as
+#: shares of the way, to see that they run there without a jump.
+CONTINUITY_STEPS = tuple(k / 8 for k in range(1, 8))
 
 
 class Correction:
@@ -122,7 +133,13 @@ class Correction:
             # readings are dropped and the update made once more without them.
             r_new = self._ranges_at(mu, idx)
             fits = np.abs(z[idx] - r_new) <= RECHECK_SIGMAS * np.sqrt(R[idx])
-            if fits.all() or not again:
+            if fits.all():
+                break
+            it = self._iterated(z, idx, R)
+            if it is not None:
+                mu, K, PHt = it
+                break
+            if not again:
                 break
             self.rejected += int((~fits).sum())
             self.used -= int((~fits).sum())
@@ -134,6 +151,66 @@ class Correction:
         P = self.P - K @ PHt.T
         self.P = 0.5 * (P + P.T)
         return len(idx)
+
+    def _iterated(self, z: np.ndarray, idx: np.ndarray, R: np.ndarray):
+        """The iterated EKF's update with the readings ``idx`` of ``z`` (noise ``R``,
+        edge spread included), for when the linear update leaves one of them
+        unexplained: Gauss-Newton on the prior and those readings from the prior,
+        relinearised at each iterate, each step halved until it lowers that cost (the
+        first step is the linear update). A range is far from linear in the heading
+        off a wall met obliquely: 3.5 m out at 15 degrees, the heading 0.08 rad in
+        doubt (linorobot lab, first fixed pair), the linear step turned the pose 0.15
+        rad for a 0.065 rad error, the recheck refused every such reading, and the
+        estimate drifted 0.4 m off. Returns ``(mu, K, P H')`` where it converges to a
+        pose that explains every reading by the sonars' noise alone (`RECHECK_SIGMAS`),
+        on the faces they were predicted off and with ranges that run there from the
+        prior without a jump, within the joint gate of the prior; else None (the
+        readings are dropped, as without it)."""
+        mu0, P = self.mu, self.P
+        zk, Rk = z[idx], R[idx]
+        r0, face0, _, _ = self.expected(mu0)
+        r0, face0 = r0[idx], face0[idx]
+
+        def at(mu):
+            r, face, Hp, _ = self.expected(mu)
+            r, face, Hk = r[idx], face[idx], Hp[idx]
+            if not np.all(np.isfinite(r)) or np.any(face != face0):
+                return None
+            d = mu - mu0
+            return float(d @ np.linalg.solve(P, d) + np.sum((zk - r) ** 2 / Rk)), r, Hk
+
+        mu, cur = mu0, at(mu0)
+        for _ in range(ITERATIONS):
+            cost, r, Hk = cur
+            PHt = P[:, :3] @ Hk.T
+            K = np.linalg.solve(Hk @ PHt[:3] + np.diag(Rk), PHt.T).T
+            step = mu0 + K @ (zk - r - Hk @ (mu0[:3] - mu[:3])) - mu
+            for _ in range(HALVINGS):
+                nxt = at(mu + step)
+                if nxt is not None and nxt[0] < cost:
+                    break
+                step = 0.5 * step
+            else:
+                break
+            mu, cur = mu + step, nxt
+            if np.abs(step[:3]).max() < ITERATION_TOL:
+                break
+        _, r, Hk = cur
+        d = (mu - mu0)[:3]
+        # explained by the sonars' noise alone, as a reading that corrects must be
+        # (`_gate`): an edge's spread would let the update "explain" metres
+        sig = self.sonar_sigma_m + 0.01 * r0
+        if mu is mu0 or not np.all(np.abs(zk - r) <= RECHECK_SIGMAS * sig) or float(d @ np.linalg.solve(P[:3, :3], d)) > JOINT_CHI2[3]:
+            return None
+        # the ranges must run continuously from the prior to there: across a cone, a
+        # hair's turn can bring its edge ray past a gap onto a nearer box, which then
+        # "explains" an echo of something the map lacks (the depot's clutter: 58 cm
+        # short, "explained" by 0.02 rad); a jagged SLAM wall's steps are small
+        path = [r0] + [self._ranges_at(mu0 + f * (mu - mu0), idx) for f in CONTINUITY_STEPS] + [r]
+        if np.any(np.abs(np.diff(np.array(path), axis=0)) > RECHECK_SIGMAS * sig):
+            return None
+        PHt = P[:, :3] @ Hk.T
+        return mu, np.linalg.solve(Hk @ PHt[:3] + np.diag(Rk), PHt.T).T, PHt
 
     def _joint_gate(self, idx, nu, Sd, Hp, R, PHt, S):
         """The readings ``idx`` that passed their own gates and also agree together,
