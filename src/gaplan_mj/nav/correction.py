@@ -42,6 +42,9 @@ AMBIGUOUS_STEPS = (0.5, 1.0)
 ITERATIONS = 8
 ITERATION_TOL = 1e-4
 HALVINGS = 6
+#: Sweeps in a row that agreed with the estimate before an update is iterated from it
+#: (`LOST_TICKS` in a row that disagree make it lost).
+LOST_TICKS_TO_ITERATE = 5
 #: Where between the prior and the iterated update the ranges are cast again, as
 #: shares of the way, to see that they run there without a jump.
 CONTINUITY_STEPS = tuple(k / 8 for k in range(1, 8))
@@ -49,7 +52,7 @@ CONTINUITY_STEPS = tuple(k / 8 for k in range(1, 8))
 
 class Correction:
     """Needs of its host: ``mu``, ``P``, ``m`` (mounts), ``cone``, ``sonar_sigma_m``,
-    ``used``, ``rejected`` and ``_cast``."""
+    ``used``, ``rejected``, ``agreeing`` and ``_cast``."""
 
     def _ranges_at(self, mu: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Ranges ``(k,)`` [m] the sonars ``idx`` would read were the robot at ``mu``
@@ -135,7 +138,11 @@ class Correction:
             fits = np.abs(z[idx] - r_new) <= RECHECK_SIGMAS * np.sqrt(R[idx])
             if fits.all():
                 break
-            it = self._iterated(z, idx, R)
+            # only from an estimate that has agreed with the sweeps for a while: one
+            # lost or just searched for may be anywhere, and the nearest pose that fits
+            # a reading is then no better than none (s1 kidnapped 90 degrees, half a
+            # second after it agreed again: turned 0.25 rad more the wrong way)
+            it = self._iterated(z, idx, R) if self.agreeing >= LOST_TICKS_TO_ITERATE else None
             if it is not None:
                 mu, K, PHt = it
                 break

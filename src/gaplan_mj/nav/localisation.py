@@ -112,6 +112,10 @@ class SonarEKF(Relocalisation, Correction):
         #: Sweeps in a row that disagreed with the estimate, failed relocalisations
         #: included: how long the filter has not known where it is.
         self.lost_for = 0
+        #: Sweeps in a row that agreed with the estimate since it was last lost or
+        #: searched for (the known start counts as agreed): only such an estimate is
+        #: one to iterate an update from (`Correction._iterated`).
+        self.agreeing = LOST_TICKS
         self.used = 0
         self.rejected = 0
         self.relocalisations = 0
@@ -355,6 +359,7 @@ class SonarEKF(Relocalisation, Correction):
         elif n_pass == 0 or n_pass * 2 < n_expect:
             self.lost_ticks += 1
             self.lost_for += 1
+            self.agreeing = 0
             if self.lost_ticks >= LOST_TICKS and self.relocalise():
                 self.lost_for = 0
                 return 0
@@ -363,6 +368,7 @@ class SonarEKF(Relocalisation, Correction):
         else:
             self.lost_ticks = 0
             self.lost_for = 0
+            self.agreeing += 1
         return self._correct(z, idx, nu, Sd, Hp, R)
 
     def _learn_noise(self, passed_abs_m: np.ndarray) -> None:

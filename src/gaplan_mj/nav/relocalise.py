@@ -202,6 +202,7 @@ class Relocalisation:
         best = fine[int(np.argmin(self.sweep_cost(fine)))]
         c_best, c_here = self.sweep_cost(np.stack([best, here]))
         self.lost_ticks = 0
+        self.agreeing = 0
         trusted = self.trusted()
         n_rays = sum(int(((z > 0) & trusted).sum()) for _, z in self._sweeps)  # nan > 0 is False
         per_ray = max(RELOC_GOOD_M, RELOC_GOOD_SIGMAS * self.sonar_sigma_m)
