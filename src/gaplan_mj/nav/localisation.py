@@ -112,13 +112,10 @@ class SonarEKF(Relocalisation, Correction):
         #: Sweeps in a row that disagreed with the estimate, failed relocalisations
         #: included: how long the filter has not known where it is.
         self.lost_for = 0
-        #: Sweeps in a row that agreed with the estimate since it was last lost or
-        #: searched for (the known start counts as agreed): only such an estimate is
-        #: one to iterate an update from (`Correction._iterated`).
+        #: Sweeps in a row that agreed since it was last lost or searched for (the known
+        #: start counts): only such an estimate is iterated from (`Correction._iterated`).
         self.agreeing = LOST_TICKS
-        self.used = 0
-        self.rejected = 0
-        self.relocalisations = 0
+        self.used = self.rejected = self.relocalisations = 0
         self.trust = SonarTrust(len(self.m))  # each sonar's reject rate, and whether it is left out
         self._resid: list[float] = []
         self.sonar_sigma_m = noise.sonar_sigma_m
