@@ -303,3 +303,14 @@ def test_two_recordings_of_one_scenario_line_up_apart(tmp_path):
     assert pid.application_id == rpp.application_id == "gaplan_mj" and pid_bp == rpp_bp == 1
     assert pid.recording_id != rpp.recording_id and again.recording_id == pid.recording_id
     assert pid_name == "s1 · seed 1 · default length · pid · realistic sensors" and rpp_name.replace("rpp", "pid") == pid_name
+
+
+def test_the_pictures_go_beside_a_summary_in_a_folder_not_yet_made(tmp_path):
+    # the recording elsewhere, the summary's folder not there: the pictures, written
+    # before the summary, used to fail ("could not write the outputs", exit 1)
+    summary = tmp_path / "new" / "deeper" / "s3.json"
+    code = main([str(SCENARIOS / "s3.yaml"), "--no-sim", "--quiet", "--out", str(tmp_path / "s3.rrd"), "--summary", str(summary)])
+    assert code == 0
+    assert json.loads(summary.read_text())["status"] == "planned"
+    assert (tmp_path / "new" / "deeper" / "s3_plan.png").stat().st_size > 0
+    assert (tmp_path / "new" / "deeper" / "s3_convergence.png").stat().st_size > 0

@@ -363,9 +363,11 @@ def _reproducible(summary: dict) -> dict:
 
 def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: PlanResult, sim) -> list[Path]:
     from .output.plots import convergence_png, plan_png
+    from .sim.faults import unmapped_boxes
 
     base = summary_path.with_suffix("")
     p1, p2 = Path(f"{base}_plan.png"), Path(f"{base}_convergence.png")
+    p1.parent.mkdir(parents=True, exist_ok=True)  # beside the summary, written after them
     pop = None
     if pr.population_genes:
         _, X = pr.population_genes[-1]
@@ -374,8 +376,6 @@ def _pictures(summary_path: Path, scn: Scenario, problem: PlanningProblem, pr: P
     title = f"{scn.name}: length {pr.length_m:.2f} m, fitness {pr.fitness:.1f} cells, {pr.generations} generations, {pr.evaluations} evaluations"
     if scn.goals is not None:
         title = f"{scn.name}: mission of {len(scn.goals)} goals; leg 1 {pr.length_m:.2f} m, {pr.generations} generations"
-    from .sim.faults import unmapped_boxes
-
     legs = [leg.path[1] for leg in sim.legs[1:] if leg.path is not None] if sim is not None else []
     plan_png(p1, problem.grid, pr, problem.start_xy_m, problem.goal_xy_m, pop, driven, title,
              replans=sim.replans if sim is not None else (), unmapped_xyxy_m=unmapped_boxes(scn, problem.grid),
