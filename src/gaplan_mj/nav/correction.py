@@ -175,8 +175,10 @@ class Correction:
         readings are dropped, as without it)."""
         mu0, P = self.mu, self.P
         zk, Rk = z[idx], R[idx]
-        r0, face0, _, _ = self.expected(mu0)
+        r0, face0, Hp0, _ = self.expected(mu0)
         r0, face0 = r0[idx], face0[idx]
+        if not np.all(np.isfinite(r0)):
+            return None
 
         def at(mu):
             r, face, Hp, _ = self.expected(mu)
@@ -186,7 +188,8 @@ class Correction:
             d = mu - mu0
             return float(d @ np.linalg.solve(P, d) + np.sum((zk - r) ** 2 / Rk)), r, Hk
 
-        mu, cur = mu0, at(mu0)
+        # at the prior the cost is the readings' alone (no step from it)
+        mu, cur = mu0, (float(np.sum((zk - r0) ** 2 / Rk)), r0, Hp0[idx])
         for _ in range(ITERATIONS):
             cost, r, Hk = cur
             PHt = P[:, :3] @ Hk.T

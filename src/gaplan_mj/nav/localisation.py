@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .raycast import FACE_TOL_M, WallIndex, boxes_within, cast_rays, cast_rays_many, cone_cast, cone_plane_ranges, rented
-from .correction import AMBIGUOUS_STEPS, Correction
+from .correction import AMBIGUOUS_STEPS, LOST_TICKS_TO_ITERATE, Correction
 from .relocalise import OCCLUDED_M, OCCLUDED_SHARE, Relocalisation, Sweep
 from .views import SonarTrust
 
@@ -114,7 +114,7 @@ class SonarEKF(Relocalisation, Correction):
         self.lost_for = 0
         #: Sweeps in a row that agreed since it was last lost or searched for (the known
         #: start counts): only such an estimate is iterated from (`Correction._iterated`).
-        self.agreeing = LOST_TICKS
+        self.agreeing = LOST_TICKS_TO_ITERATE
         self.used = self.rejected = self.relocalisations = 0
         self.trust = SonarTrust(len(self.m))  # each sonar's reject rate, and whether it is left out
         self._resid: list[float] = []
