@@ -1,14 +1,16 @@
 """The path followers side by side in MuJoCo, and the rotation shim after a replan.
 
-    python scripts/bench_followers.py            # docs/results/bench_followers.json, docs/img/s2_shim_swing.png
+    python scripts/bench_followers.py            # docs/results/bench_followers.json, docs/img/shim_swing.png
 
 1. ``pid`` and ``rpp`` (Regulated Pure Pursuit) on s1-s3 and the depot errand, each on
    the path gaplan plans for the scenario (same seed, same path for both): status,
    collisions, crosstrack (max, RMS, of the truth) and reach time.
-2. s2 shoved by -4 N s at 5 s (thrown 0.3 m off towards the partition; the robot stops,
-   relocalises and replans): the swing after the replan — the truth's largest distance
-   from the replanned path once the robot moves off again — and the reach time, with
-   the rotation shim (``controller.rotate_first``) off and on, and a picture of both.
+2. The rotation shim (``controller.rotate_first``) off and on after a replan from a
+   heading far off the new path: s1 kidnapped at 5 s (carried 0.5 m and turned 90°; the
+   robot stops, finds itself at rest and replans), and s2 thrown by -4 N s at 5 s
+   (0.3 m off towards the partition). For each: the swing after the (first) replan —
+   the truth's largest distance from the replanned path once the robot moves off again
+   — the status and the reach time; a picture of the kidnap's two runs.
 """
 
 from __future__ import annotations
@@ -27,7 +29,11 @@ from gaplan_mj.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SC = ROOT / "scenarios"
-SHOVE = "faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"
+#: The shim's cases: name -> (scenario, fault); the picture is the first's.
+SHIM_CASES = {
+    "s1 kidnapped (0.5 m, 90 deg at 5 s)": ("s1", "faults.kidnap={time_s: 5.0, offset: [0.5, 0.0, 90.0]}"),
+    "s2 thrown (-4 N s at 5 s)": ("s2", "faults.push={time_s: 5.0, impulse_Ns: [0.0, -4.0]}"),
+}
 
 
 def drive(name: str, overrides: list[str]):
@@ -46,7 +52,10 @@ def row(r) -> dict:
 
 def swing_after_replan(r) -> dict:
     """The truth's largest distance [m] from the replanned path after the robot moves
-    off again (the log's crosstrack is measured against the path being followed)."""
+    off again (the log's crosstrack is measured against the path being followed); the
+    status alone if the run did not replan."""
+    if not r.replans:
+        return {"replan_t_s": None, "reach_time_s": r.reach_time_s, "status": r.status, "collisions": r.collisions}
     t_rep = r.replans[0][0]
     L = r.log
     after = L.t_s > t_rep
@@ -62,7 +71,7 @@ def swing_after_replan(r) -> dict:
             "status": r.status, "collisions": r.collisions}
 
 
-def picture(path: Path, pb, runs: dict) -> None:
+def picture(path: Path, title: str, pb, runs: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -85,15 +94,15 @@ def picture(path: Path, pb, runs: dict) -> None:
         xy = r.log.true_pose[:, :2]
         ax.plot(xy[:, 0], xy[:, 1], color="tab:red", lw=1.0, label="driven (MuJoCo)")
         s = swing_after_replan(r)
-        ax.set_title(f"{label}: swing after the replan {s['max_distance_from_replanned_path_m']:.3f} m, "
-                     f"reached in {r.reach_time_s:.1f} s", fontsize=9)
+        ending = f"reached in {r.reach_time_s:.1f} s" if r.reached else r.status.replace("_", " ")
+        ax.set_title(f"{label}: swing after the replan {s['max_distance_from_replanned_path_m']:.3f} m, {ending}", fontsize=9)
         ax.set_xlim(rp[:, 0].min() - 1.0, rp[:, 0].max() + 1.0)
         ax.set_ylim(rp[:, 1].min() - 1.0, rp[:, 1].max() + 1.0)
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.legend(loc="lower right", fontsize=7)
     axes[0].set_ylabel("y [m]")
-    fig.suptitle("s2 shoved by 4 N s at 5 s, stopped, replanned: without and with the rotation shim", fontsize=10)
+    fig.suptitle(f"{title}: stopped, found itself, replanned; without and with the rotation shim", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -103,7 +112,7 @@ def picture(path: Path, pb, runs: dict) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "bench_followers.json")
-    ap.add_argument("--img", type=Path, default=ROOT / "docs" / "img" / "s2_shim_swing.png")
+    ap.add_argument("--img", type=Path, default=ROOT / "docs" / "img" / "shim_swing.png")
     a = ap.parse_args()
     out: dict = {"followers": {}, "shim": {}}
     for name in ("s1", "s2", "s3", "depot_30m"):
@@ -111,15 +120,20 @@ def main() -> None:
             _, _, r = drive(name, [f"controller.type={kind}"])
             out["followers"][f"{name}/{kind}"] = row(r)
             print(name, kind, out["followers"][f"{name}/{kind}"], flush=True)
-    runs = {}
-    for label, on in (("rotate_first: false", "false"), ("rotate_first: true", "true")):
-        pb, pr, r = drive("s2", [SHOVE, f"controller.rotate_first={on}"])
-        runs[label] = (pr, r)
-        out["shim"][label] = swing_after_replan(r)
-        print(label, out["shim"][label], flush=True)
-    picture(a.img, pb, runs)
+    pictured = None
+    for case, (name, fault) in SHIM_CASES.items():
+        runs = {}
+        for label, on in (("rotate_first: false", "false"), ("rotate_first: true", "true")):
+            pb, pr, r = drive(name, [fault, f"controller.rotate_first={on}"])
+            runs[label] = (pr, r)
+            out["shim"][f"{case} / {label}"] = swing_after_replan(r)
+            print(case, label, out["shim"][f"{case} / {label}"], flush=True)
+        pictured = pictured or (case, pb, runs)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(out, indent=1) + "\n")
+    case, pb, runs = pictured
+    if all(r.replans for _, r in runs.values()):
+        picture(a.img, case, pb, runs)
     print(f"written {a.out} and {a.img}")
 
 
