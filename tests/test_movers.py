@@ -242,3 +242,101 @@ def test_a_near_unmapped_echo_is_placed_across_its_cone_a_far_one_on_its_axis():
     assert math.isclose(bearing.min(), -math.radians(15)) and math.isclose(bearing.max(), math.radians(15))
     r = ARC_MARK_MAX_M + 1.0
     assert np.allclose(far, [[fx + r * math.cos(fa), fy + r * math.sin(fa)]])
+
+
+def test_unmapped_echoes_are_dropped_when_a_relocalisation_moves_the_pose():
+    """Echoes are placed in the world by the pose of their sweep: once a relocalisation
+    has moved that pose, they lie where nothing is, and a replan must not go round them."""
+    walls = np.array([[5.0, -5.0, 5.2, 5.0]])
+
+    def placed():
+        est = PoseEstimator((0.0, 0.0, 0.0), "sonar", "odometry", "gyro", MOUNTS, walls, 5.0,
+                            cone_rad=cone_offsets(math.radians(15)))
+        z = np.full(8, np.nan)
+        z[2] = 0.5  # nothing mapped within 4 m of it: unmapped
+        est.on_sweep(0.0, z)
+        assert len(est.unmapped_since(-1.0)[0]) == 7
+        return est
+
+    # the wide search at rest moved the pose
+    est = placed()
+    ekf = est.ekf
+
+    def moved(*args, **kwargs):
+        ekf.relocalisations += 1
+        return True
+
+    ekf.relocalise = moved
+    assert est.relocalise_wide(was_tracking=True) == (True, True)
+    assert len(est.unmapped_since(-1.0)[0]) == 0
+    # a search that finds the pose where it was keeps them
+    est = placed()
+    est.ekf.relocalise = lambda *args, **kwargs: True
+    assert est.relocalise_wide(was_tracking=True) == (True, False)
+    assert len(est.unmapped_since(-1.0)[0]) == 7
+    # the filter relocalised within a sweep (lost): the echoes before it go, the sweep's
+    # own (placed by the new pose, if it tracks) are kept
+    est = placed()
+    ekf, update = est.ekf, est.ekf.update
+
+    def lost_then_found(z):
+        ekf.relocalisations += 1
+        return update(z)
+
+    ekf.update = lost_then_found
+    z = np.full(8, np.nan)
+    est.on_sweep(0.02, z)
+    assert len(est.unmapped_since(-1.0)[0]) == 0
+
+
+class _EchoStub:
+    """What the supervisor reads of the estimator at rest: a tracking pose that the wide
+    search confirms, and the unmapped echoes of the last seconds."""
+
+    can_relocalise = True
+    relocalisations = 0
+
+    def __init__(self, pose, echoes_xy_m):
+        self.pose, self._xy = pose, np.asarray(echoes_xy_m, float)
+        self.unmapped = [0]  # not empty
+
+    def settled_at_rest(self, *args):
+        return True
+
+    def relocalise_wide(self, was_tracking):
+        return True, False
+
+    def unmapped_since(self, t_s):
+        return self._xy, np.arange(len(self._xy))  # each its own reading
+
+
+def test_every_replan_marks_the_unmapped_echoes_not_only_the_guards():
+    """A robot that stops for leaving its path beside a box the map lacks plans round
+    what it heard of the box, as it does when the guard holds it up: on AMROffice a
+    replan for leaving the path, planned without them, ran through a box's unheard face
+    and spent the last replan at the guard's next stop."""
+    from gaplan_mj.config import ControllerConfig
+    from gaplan_mj.nav.events import event
+    from gaplan_mj.nav.profile import limits_from, profile
+    from gaplan_mj.nav.supervisor import Supervisor
+
+    lim = limits_from(ControllerConfig())
+    xy = np.column_stack([np.linspace(0.0, 3.0, 301), np.zeros(301)])
+
+    for stop, by_guard in ((event("left_path", 1.0, crosstrack_m=0.35, limit_m=0.3), False),
+                           (event("guard_stop", 1.0, ahead_m=0.02, held="for 2.0 s"), True)):
+        g = _grid()
+        layer = ObstacleLayer(g, MOUNTS)
+        seen = []
+
+        def replan(pose, marks):
+            seen.append(marks.cells.tolist())
+            return np.column_stack([np.linspace(pose[0], 3.0, 50), np.zeros(50)])
+
+        sup = Supervisor(ControllerConfig(rotate_first=False), (3.0, 0.0), 0.025, 0.02, lim, replan, obstacles=layer)
+        sup.follow(profile(xy, lim))
+        sup.stop(stop, by_guard=by_guard)
+        est = _EchoStub((1.0, 0.35, 0.0), [[2.05, 2.05]] * 5 + [[1.05, 3.05]] * 5)  # five readings in each of two cells
+        assert sup.settle(1.0, 0.002, 0.0, 0.0, est, 1.0, lambda: None)
+        assert seen == [sorted([20 * 40 + 20, 30 * 40 + 10])], stop.kind
+        assert any(e.kind == "marking_unmapped" for e in sup.events)

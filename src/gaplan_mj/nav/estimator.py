@@ -69,7 +69,8 @@ class PoseEstimator:
         self._ekf_l = self._ekf_r = 0.0
         self._gyro_acc = 0.0
         #: ``(t [s], reading, x [m], y [m])`` of echoes no mapped wall explains, placed by
-        #: a pose the filter vouched for: what a replan should go round. A near echo is
+        #: a pose the filter vouched for: what a replan should go round (dropped when a
+        #: relocalisation moves the pose they were placed by). A near echo is
         #: placed across its cone (`ARC_MARK_MAX_M`), one row a ray, all with its reading's
         #: number.
         self.unmapped: deque[tuple[float, int, float, float]] = deque()
@@ -107,7 +108,10 @@ class PoseEstimator:
             odom = self.odom
             ekf.predict(odom.left_m - self._ekf_l, odom.right_m - self._ekf_r, self._gyro_acc if self.use_gyro else None)
             self._ekf_l, self._ekf_r = odom.left_m, odom.right_m
+            relocs = ekf.relocalisations
             ekf.update(sonar_m)
+            if ekf.relocalisations != relocs:
+                self.unmapped.clear()  # placed by a pose the filter has since found wrong
             self._corr = compose(ekf.pose, inverse(odom.pose))
             self.pose = pose = ekf.pose
             if len(ekf.unmapped) and not ekf.lost_for:
@@ -236,6 +240,8 @@ class PoseEstimator:
         ekf = self.ekf
         before = ekf.relocalisations
         found = ekf.relocalise(*RELOC_WIDE, short_weight=RELOC_WIDE_SHORT_WEIGHT, well_short=not was_tracking)
+        if ekf.relocalisations > before:
+            self.unmapped.clear()  # placed by a pose the search has since moved
         if found:
             self._corr = compose(ekf.pose, inverse(self.odom.pose))
             self.pose = ekf.pose

@@ -1,6 +1,7 @@
 """What the sonars found that the map does not hold, kept as Nav2's obstacle layer
-keeps it: marked when it held the robot up, cleared when a later echo is seen beyond
-it, and forgotten after ``controller.mark_decay_s``.
+keeps it: marked when the robot stops and replans (held up by the guard, or for any
+other stop), cleared when a later echo is seen beyond it, and forgotten after
+``controller.mark_decay_s``.
 
 A mark is a cell of the map's grid. A cell is marked when at least `SEEN_MIN_ECHOES`
 echoes of something unmapped fell in it. It is cleared by raytracing. An echo at

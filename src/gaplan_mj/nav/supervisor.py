@@ -113,7 +113,6 @@ class Supervisor:
         self.replans: list[tuple[float, np.ndarray]] = []
         self.guard_stops = 0
         self.n_replans = 0  # asked for, found or not
-        self._held_by_guard = False  # the last stop was the guard's: its replan marks what the sonars saw
         self._still_since = 0.0
         self._relocs_seen: int | None = None  # the estimator's relocalisations at the last check at rest
         self._end_rest_since = 0.0
@@ -139,7 +138,6 @@ class Supervisor:
         self.note(ev)
         if by_guard:
             self.guard_stops += 1
-            self._held_by_guard = True
         if lost is not None:
             self.lost = lost
 
@@ -251,9 +249,12 @@ class Supervisor:
             return False
         self.n_replans = n = self.n_replans + 1
         pose = est.pose
-        if self._held_by_guard and est.unmapped and self.obstacles is not None:
-            # held up by the guard, by something the map may not hold: plan round what
-            # the sonars saw nearer than the map's walls, but not round people walking
+        if est.unmapped and self.obstacles is not None:
+            # plan round what the sonars saw nearer than the map's walls, but not round
+            # people walking: held up by the guard, and for any other stop too. On
+            # AMROffice a replan for leaving the path beside MobileSim's boxes, planned
+            # without the echoes it had just heard, ran through a box's unheard face,
+            # and the guard's next stop spent the last replan
             seen, readings = est.unmapped_since(t - UNMAPPED_WINDOW_S)
             if self.movers is not None:
                 keep = self.movers.not_movers(seen)
@@ -262,7 +263,6 @@ class Supervisor:
             # count readings, not points: a near echo is a point a ray of its cone
             self.note(event("marking_unmapped", t, n=n, count=len(np.unique(readings)), cells=marked))
         new = self.replan(pose, self.obstacles) if self.obstacles is not None else self.replan(pose)
-        self._held_by_guard = False
         if new is None or len(new) < 2:
             self.note(event("replan_failed", t, n=n, x_m=pose[0], y_m=pose[1]))
             return False
