@@ -27,7 +27,7 @@ import numpy as np
 import yaml
 
 from gaplan_mj.nav import profile as trajectory
-from gaplan_mj.benchmark import ompl_cpp
+from gaplan_mj.benchmark import fixed_pair, ompl_cpp
 from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M
 from gaplan_mj.planner.search import plan
@@ -45,11 +45,10 @@ ROS = {name: spec["file"] for name, (map_set, spec, _) in MAPS.items() if map_se
 def scenarios(n_pairs: int):
     for k in ("s1", "s2", "s3"):
         yield f"lab#{k}", load_scenario(SC / f"{k}.yaml")
-    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())["maps"]
-    for name, f in ROS.items():
-        for i, p in enumerate(pairs[name]["pairs"][:n_pairs]):
-            yield f"{name}#f{i}", parse_scenario({"map": {"file": f}, "units": "metres", "start": p["start"], "goal": p["goal"],
-                                                  "robot": {"margin": 0.03}}, source=name, base_dir=SC)
+    pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())
+    for name in ROS:
+        for i in range(min(n_pairs, len(pairs["maps"][name]["pairs"]))):
+            yield f"{name}#f{i}", parse_scenario(fixed_pair(pairs, name, i), source=name, base_dir=SC)
 
 
 def drive(scn, pb, path_xy_m) -> dict:

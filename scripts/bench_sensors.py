@@ -29,6 +29,7 @@ from pathlib import Path
 
 import yaml
 
+from gaplan_mj.benchmark import fixed_pair
 from gaplan_mj.sweep.engines import run_all
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,12 +43,11 @@ def pair_scenarios(folder: Path) -> dict[str, Path]:
     spec = yaml.safe_load((ROOT / "scenarios" / "benchmark_pairs.yaml").read_text())
     out = {}
     for name, m in spec["maps"].items():
-        mp = dict(m["map"])
-        mp["file"] = str((ROOT / "scenarios" / mp["file"]).resolve())
-        for i, pr in enumerate(m["pairs"]):
+        for i in range(len(m["pairs"])):
+            raw = fixed_pair(spec, name, i)
+            raw["map"]["file"] = str((ROOT / "scenarios" / raw["map"]["file"]).resolve())
             f = folder / f"{name}_pair{i}.yaml"
-            f.write_text(yaml.safe_dump({"map": mp, "units": spec.get("units", "metres"), "start": pr["start"], "goal": pr["goal"],
-                                         "robot": {"margin": spec.get("margin_m", 0.03)}}))
+            f.write_text(yaml.safe_dump(raw))
             out[f"{name} pair {i}"] = f
     return out
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from gaplan_mj.benchmark import fixed_pair
 from gaplan_mj.config import load_scenario, parse_scenario
 from gaplan_mj.planner.problem import build_problem
 from gaplan_mj.planner.search import plan
@@ -41,11 +42,8 @@ def cases(quick: bool):
             yield f"{k} p_leader", load_scenario(SC / f"{k}.yaml", ["controller.type=p_leader", "sim.max_time=900"])
     yield "depot_30m pid", load_scenario(SC / "depot_30m.yaml")
     pairs = yaml.safe_load((SC / "benchmark_pairs.yaml").read_text())
-    for name, spec in pairs["maps"].items():
-        p = max(spec["pairs"], key=lambda q: q["shortest_m"])
-        yield f"{name} longest pair pid", parse_scenario(
-            {"map": spec["map"], "units": "metres", "start": p["start"], "goal": p["goal"], "robot": {"margin": pairs.get("margin_m", 0.03)}},
-            source=name, base_dir=SC)
+    for name in pairs["maps"]:
+        yield f"{name} longest pair pid", parse_scenario(fixed_pair(pairs, name, "longest"), source=name, base_dir=SC)
 
 
 def bare_rtf(scn, pb, path_xy_m, seconds: float = 4.0) -> tuple[float, int]:

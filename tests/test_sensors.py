@@ -194,14 +194,12 @@ def _fixed_pair_run(map_name: str, pair):
     as the CLI does (the scenario's own sensor stream): ``(scenario, result)``."""
     import yaml
 
+    from gaplan_mj.benchmark import fixed_pair
     from gaplan_mj.config import parse_scenario
     from gaplan_mj.run import plan_and_drive
 
     spec = yaml.safe_load((SCENARIOS / "benchmark_pairs.yaml").read_text())
-    m = spec["maps"][map_name]
-    pair = max(m["pairs"], key=lambda p: p["shortest_m"]) if pair == "longest" else m["pairs"][pair]
-    scn = parse_scenario({"map": m["map"], "units": spec.get("units", "metres"), "start": pair["start"], "goal": pair["goal"],
-                          "robot": {"margin": spec.get("margin_m", 0.03)}}, base_dir=SCENARIOS)
+    scn = parse_scenario(fixed_pair(spec, map_name, pair), base_dir=SCENARIOS)
     return scn, plan_and_drive(scn)[2]
 
 

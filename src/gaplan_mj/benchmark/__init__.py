@@ -4,6 +4,6 @@ benchmark-log format. Used by ``scripts/bench.py``; nothing here runs on the CLI
 from .metrics import path_metrics
 from .ompl_log import write_ompl_log
 from .process import timed_process
-from .problems import Problem, random_pairs, read_scen, scen_problems
+from .problems import Problem, fixed_pair, random_pairs, read_scen, scen_problems
 
-__all__ = ["Problem", "path_metrics", "random_pairs", "read_scen", "scen_problems", "timed_process", "write_ompl_log"]
+__all__ = ["Problem", "fixed_pair", "path_metrics", "random_pairs", "read_scen", "scen_problems", "timed_process", "write_ompl_log"]

@@ -1,4 +1,5 @@
-"""Problem sets: fixed pairs, seeded random pairs, and MovingAI ``.scen`` files.
+"""Problem sets: fixed pairs (`fixed_pair`, as scenarios), seeded random pairs, and MovingAI
+``.scen`` files.
 
 Random pairs are drawn from the free cell centres of a map's largest free component
 (so the disc fits there and they are joined), with a blocked straight line between
@@ -38,6 +39,18 @@ class Problem:
     start_xy_m: tuple[float, float]
     goal_xy_m: tuple[float, float]
     octile_m: float | None = None
+
+
+def fixed_pair(spec: dict, map_name: str, pair: int | str) -> dict:
+    """One fixed pair of a benchmark pairs file (``scenarios/benchmark_pairs.yaml``,
+    loaded) as the mapping a scenario file holds: ``pair`` is its index in the map's
+    list, or ``"longest"`` (by ``shortest_m``); the map's keys, and the file's units and
+    margin (``margin_m``; 0.03 m unless it says). The map's ``file`` stays relative to
+    the pairs file's folder: parse it with that folder as ``base_dir``."""
+    m = spec["maps"][map_name]
+    p = max(m["pairs"], key=lambda q: q["shortest_m"]) if pair == "longest" else m["pairs"][pair]
+    return {"map": dict(m["map"]), "units": spec.get("units", "metres"), "start": p["start"], "goal": p["goal"],
+            "robot": {"margin": spec.get("margin_m", 0.03)}}
 
 
 def map_rng(map_name: str, seed: int = 2027) -> np.random.Generator:
