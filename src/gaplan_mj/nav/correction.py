@@ -182,19 +182,19 @@ class Correction:
 
         def at(mu):
             r, face, Hp, _ = self.expected(mu)
-            r, face, Hk = r[idx], face[idx], Hp[idx]
+            r, face = r[idx], face[idx]
             if not np.all(np.isfinite(r)) or np.any(face != face0):
                 return None
             d = mu - mu0
-            return float(d @ np.linalg.solve(P, d) + np.sum((zk - r) ** 2 / Rk)), r, Hk
+            return float(d @ np.linalg.solve(P, d) + np.sum((zk - r) ** 2 / Rk)), r, Hp
 
         # at the prior the cost is the readings' alone (no step from it)
-        mu, cur = mu0, (float(np.sum((zk - r0) ** 2 / Rk)), r0, Hp0[idx])
+        mu, cur = mu0, (float(np.sum((zk - r0) ** 2 / Rk)), r0, Hp0)
         for _ in range(ITERATIONS):
-            cost, r, Hk = cur
-            PHt = P[:, :3] @ Hk.T
-            K = np.linalg.solve(Hk @ PHt[:3] + np.diag(Rk), PHt.T).T
-            step = mu0 + K @ (zk - r - Hk @ (mu0[:3] - mu[:3])) - mu
+            cost, r, Hp = cur
+            PHt, S = self._gain_terms(idx, Hp, R)
+            K = np.linalg.solve(S, PHt.T).T
+            step = mu0 + K @ (zk - r - Hp[idx] @ (mu0[:3] - mu[:3])) - mu
             for _ in range(HALVINGS):
                 nxt = at(mu + step)
                 if nxt is not None and nxt[0] < cost:
@@ -205,7 +205,7 @@ class Correction:
             mu, cur = mu + step, nxt
             if np.abs(step[:3]).max() < ITERATION_TOL:
                 break
-        _, r, Hk = cur
+        _, r, Hp = cur
         d = (mu - mu0)[:3]
         # explained by the sonars' noise alone, as a reading that corrects must be
         # (`_gate`): an edge's spread would let the update "explain" metres
@@ -219,8 +219,8 @@ class Correction:
         path = [r0] + [self._ranges_at(mu0 + f * (mu - mu0), idx) for f in CONTINUITY_STEPS] + [r]
         if np.any(np.abs(np.diff(np.array(path), axis=0)) > RECHECK_SIGMAS * sig):
             return None
-        PHt = P[:, :3] @ Hk.T
-        return mu, np.linalg.solve(Hk @ PHt[:3] + np.diag(Rk), PHt.T).T, PHt
+        PHt, S = self._gain_terms(idx, Hp, R)
+        return mu, np.linalg.solve(S, PHt.T).T, PHt
 
     def _joint_gate(self, idx, nu, Sd, Hp, R, PHt, S):
         """The readings ``idx`` that passed their own gates and also agree together,
