@@ -165,3 +165,24 @@ def test_exact_clearance_is_brute_force_and_the_same_floats_whatever_squares_it_
     ex = exact_clearance(g, pts)
     np.testing.assert_allclose(got[4], ex, rtol=0, atol=1e-12)
     assert (ex == 0.0).sum() > 200 and (ex > h_m).sum() > 100
+
+
+def test_threshold_tests_are_exact_where_the_lattice_errs_by_more_than_the_taut_route_keeps():
+    # a 0.05 m map's lattice reads up to 8.8 mm off: points 3 mm clear of the radius and
+    # 3 mm inside it, placed beside a wall's face, are told apart by the exact clearance
+    from gaplan_mj.grid.cspace import EXACT_ABOVE_M
+
+    occ = np.zeros((40, 40), np.int8)
+    occ[:, 20:] = 100  # the wall's face at x = 1.0 m
+    cs = CSpace(OccupancyGrid(occ, 0.05), 0.21, "dense")
+    assert cs.dense_error_m > EXACT_ABOVE_M
+    y = np.linspace(0.5, 1.5, 401)
+    for off_m, free in ((0.003, True), (-0.003, False)):
+        pts = np.column_stack([np.full(y.size, 1.0 - 0.21 - off_m), y])
+        assert (np.abs(cs.clearance(pts) - 0.21) > 0.002).any()  # the lattice alone would misjudge some
+        assert (cs.clear_of(pts, 0.21) == free).all(), off_m
+    # the lab's 2 cm map reads within 3.5 mm: its lattice answers alone
+    lab = CSpace(OccupancyGrid(occ, 0.02), 0.21, "dense")
+    assert lab.dense_error_m <= EXACT_ABOVE_M
+    q = np.array([[0.2, 0.3]])  # 0.2 m from the wall: a reading of 0.2105 is kept as read
+    assert lab.refine(q, np.array([0.2105]), 0.21)[0] == 0.2105

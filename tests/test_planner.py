@@ -218,3 +218,26 @@ def test_a_group_taken_a_share_at_a_time_is_the_whole_bit_for_bit(monkeypatch):
         for k in whole:
             np.testing.assert_array_equal(part[k], whole[k], err_msg=f"{k} with GROUP_SAMPLES={budget}")
     assert (whole["hits"] > 0).all() and np.isfinite(whole["min_clearance"]).all()
+
+
+def test_on_a_slam_map_the_taut_route_keeps_its_4_mm_and_not_the_fallbacks_12():
+    # tb3_world at 0.05 m (lattice error 8.8 mm): the planner's threshold tests are exact
+    # there, so the taut route 4 mm beyond the radius passes them; read off the lattice
+    # it failed on 59 of the 60 random SLAM pairs and the 12 mm route was taken
+    from gaplan_mj.benchmark.problems import random_pairs
+    from gaplan_mj.planner.seeding import TAUT_EXTRA_M
+    from gaplan_mj.planner.tangent import shortest_path
+
+    raw = {"map": {"file": "maps/ros_tb3_world/map.yaml"}, "units": "metres", "start": [-0.125, 2.075], "goal": [-1.475, -1.225],
+           "robot": {"margin": 0.03}}
+    pb0 = build_problem(parse_scenario(raw, source="tb3", base_dir=SCENARIOS))
+    for pair in random_pairs(pb0.cspace, "tb3_world", 3)[1:3]:
+        raw.update(start=list(pair.start_xy_m), goal=list(pair.goal_xy_m))
+        scn = parse_scenario(raw, source="tb3", base_dir=SCENARIOS)
+        pb = build_problem(scn)
+        r = plan(pb, scn.planner, np.random.default_rng(0), keep_population=False)
+        clr = pb.cspace.clearance_exact(r.path_xy_m)
+        assert r.feasible and clr.min() >= pb.radius_m - 1e-6
+        assert clr.min() < pb.radius_m + TAUT_EXTRA_M[0] + 0.003 < pb.radius_m + TAUT_EXTRA_M[1]
+        taut = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m + TAUT_EXTRA_M[0]).length_m
+        assert r.length_m <= 1.0005 * taut

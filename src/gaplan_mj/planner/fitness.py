@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import PlannerConfig
-from ..grid.cspace import EPS_M, NEAR_BLOCK, THRESHOLD_TOLERANCE_M
+from ..grid.cspace import EPS_M, EXACT_ABOVE_M, NEAR_BLOCK
 from ..nav import profile as trajectory
 from . import bspline
 from .problem import PlanningProblem
@@ -71,7 +71,7 @@ class PathFitness:
         self.xu = np.tile(hi, self.n)
         self.n_evals = 0
         self._lat = self.cs.lattice()
-        self.refine = self._lat is not None and self.cs.dense_error_m > THRESHOLD_TOLERANCE_M
+        self.refine = self._lat is not None and self.cs.dense_error_m > EXACT_ABOVE_M
 
     def samples(self, genes: np.ndarray, density: int = 1) -> np.ndarray:
         """Spline samples ``(n_pop, M, 2)`` [m], consecutive samples <= max_step / density apart."""
@@ -221,7 +221,7 @@ def fitness_loop(fit: PathFitness, genes: np.ndarray) -> np.ndarray:
         m = int(bspline.samples_needed(ctrl[None], k, fit.max_step_m)[0])
         pts = spl(np.linspace(0.0, 1.0, m + 1))
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        coll = (fit.cs.clearance(pts) < fit.radius - EPS_M).astype(float)
+        coll = (~fit.cs.clear_of(pts, fit.radius)).astype(float)  # exact near the radius, as `terms`
         hits = np.ceil((0.5 * (coll[1:] + coll[:-1]) * seg).sum() / fit.max_step_m - 1e-9)
         L = seg.sum()
         out.append((L + fit.alpha_m * hits, L, hits))
