@@ -241,3 +241,24 @@ def test_on_a_slam_map_the_taut_route_keeps_its_4_mm_and_not_the_fallbacks_12():
         assert clr.min() < pb.radius_m + TAUT_EXTRA_M[0] + 0.003 < pb.radius_m + TAUT_EXTRA_M[1]
         taut = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m, radius_m=pb.radius_m + TAUT_EXTRA_M[0]).length_m
         assert r.length_m <= 1.0005 * taut
+
+
+def test_the_taut_route_leaves_the_lattices_class_where_the_whole_graph_finds_a_shorter():
+    # nav2_depot's random pair 16: the lattice's route (and the corridor round it) goes
+    # 2.4 m from the geodesic, in another class, 2.2 % longer; few enough corners lie in
+    # the ellipse of shorter paths for the whole tangent graph to be searched
+    from gaplan_mj.benchmark.problems import random_pairs
+    from gaplan_mj.planner import seeding
+    from gaplan_mj.planner.tangent import shortest_path
+
+    raw = {"map": {"file": "maps/ros_nav2_depot/depot.yaml"}, "units": "metres", "robot": {"margin": 0.03},
+           "start": [2.0, 2.0], "goal": [2.0, 2.0]}
+    pb = build_problem(parse_scenario(raw, source="depot", base_dir=SCENARIOS))
+    pair = random_pairs(pb.cspace, "nav2_depot", 17)[16]
+    raw.update(start=list(pair.start_xy_m), goal=list(pair.goal_xy_m))
+    pb = build_problem(parse_scenario(raw, source="depot", base_dir=SCENARIOS))
+    routes = seeding.find_routes(pb, np.random.default_rng(0))
+    taut = seeding.taut_route(pb, routes, 0.0)
+    geodesic = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m).length_m
+    assert taut.length_m == pytest.approx(geodesic, rel=1e-9)
+    assert seeding.routing.polyline_length(routes.shortest) > 1.02 * geodesic
