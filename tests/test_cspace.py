@@ -177,10 +177,12 @@ def test_threshold_tests_are_exact_where_the_lattice_errs_by_more_than_the_taut_
     cs = CSpace(OccupancyGrid(occ, 0.05), 0.21, "dense")
     assert cs.dense_error_m > EXACT_ABOVE_M
     y = np.linspace(0.5, 1.5, 401)
+    misjudged = 0
     for off_m, free in ((0.003, True), (-0.003, False)):
         pts = np.column_stack([np.full(y.size, 1.0 - 0.21 - off_m), y])
-        assert (np.abs(cs.clearance(pts) - 0.21) > 0.002).any()  # the lattice alone would misjudge some
+        misjudged += int(((cs.clearance(pts) >= 0.21 - 1e-6) != free).sum())
         assert (cs.clear_of(pts, 0.21) == free).all(), off_m
+    assert misjudged > 100  # what the lattice's readings alone would have said
     # the lab's 2 cm map reads within 3.5 mm: its lattice answers alone
     lab = CSpace(OccupancyGrid(occ, 0.02), 0.21, "dense")
     assert lab.dense_error_m <= EXACT_ABOVE_M

@@ -39,8 +39,9 @@ FIT_STRAIGHT_M = 0.3
 #: The whole tangent graph is searched when at most this many corners could matter ...
 TAUT_FULL_CIRCLES = 150
 #: ... and again, after the corridor's answer, where at most this many could beat it on
-#: a map whose lattice settles most of the graph's samples (error <= 1 cm).
+#: a map whose lattice settles most of the graph's samples (errs by at most this [m]).
 TAUT_SECOND_CIRCLES = 500
+TAUT_SECOND_MAX_ERROR_M = 0.01
 
 
 def random_init(fit, n_pop: int, budget: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
@@ -229,7 +230,7 @@ def taut_route(problem: PlanningProblem, routes: Routes, extra_m: float) -> tang
                 best = sp
             if math.isfinite(sp.length_m) and sp.length_m <= routing.polyline_length(poly) + 0.02:
                 break
-    if best is None or not (cs.representation == "dense" and cs.dense_error_m <= 0.01):
+    if best is None or not (cs.representation == "dense" and cs.dense_error_m <= TAUT_SECOND_MAX_ERROR_M):
         return best
     # The corridor keeps the lattice's class, which can be the wrong one: a gap its nodes
     # (0.1 m apart) miss, or a class its octile metric ranks second. Where few corners
