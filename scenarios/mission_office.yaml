@@ -4,3 +4,6 @@
 map: {file: maps/aria_office_demo/office_demo.map, resolution: 0.05}
 start: charger
 goals: [lab, office, lounge, home]
+# Four legs take about two minutes simulated (117.5 s, then 120 s and more on the paths 4 mm
+# off the corners): the default 120 s budget is a single errand's.
+sim: {max_time: 240.0}
