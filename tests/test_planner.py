@@ -220,21 +220,30 @@ def test_a_group_taken_a_share_at_a_time_is_the_whole_bit_for_bit(monkeypatch):
     assert (whole["hits"] > 0).all() and np.isfinite(whole["min_clearance"]).all()
 
 
+def _random_pair(map_name: str, k: int):
+    """The benchmark's random pair ``k`` of a shared map, on the pairs file's map and
+    margin as `scripts/bench.py` plans it: ``(scenario, problem)``."""
+    import yaml
+
+    from gaplan_mj.benchmark import fixed_pair, random_pairs
+
+    raw = fixed_pair(yaml.safe_load((SCENARIOS / "benchmark_pairs.yaml").read_text()), map_name, 0)
+    cs = build_problem(parse_scenario(raw, source=map_name, base_dir=SCENARIOS)).cspace
+    pair = random_pairs(cs, map_name, k + 1)[k]
+    raw.update(start=list(pair.start_xy_m), goal=list(pair.goal_xy_m))
+    scn = parse_scenario(raw, source=map_name, base_dir=SCENARIOS)
+    return scn, build_problem(scn)
+
+
 def test_on_a_slam_map_the_taut_route_keeps_its_4_mm_and_not_the_fallbacks_12():
     # tb3_world at 0.05 m (lattice error 8.8 mm): the planner's threshold tests are exact
     # there, so the taut route 4 mm beyond the radius passes them; read off the lattice
     # it failed on 59 of the 60 random SLAM pairs and the 12 mm route was taken
-    from gaplan_mj.benchmark.problems import random_pairs
     from gaplan_mj.planner.seeding import TAUT_EXTRA_M
     from gaplan_mj.planner.tangent import shortest_path
 
-    raw = {"map": {"file": "maps/ros_tb3_world/map.yaml"}, "units": "metres", "start": [-0.125, 2.075], "goal": [-1.475, -1.225],
-           "robot": {"margin": 0.03}}
-    pb0 = build_problem(parse_scenario(raw, source="tb3", base_dir=SCENARIOS))
-    for pair in random_pairs(pb0.cspace, "tb3_world", 3)[1:3]:
-        raw.update(start=list(pair.start_xy_m), goal=list(pair.goal_xy_m))
-        scn = parse_scenario(raw, source="tb3", base_dir=SCENARIOS)
-        pb = build_problem(scn)
+    for k in (1, 2):
+        scn, pb = _random_pair("tb3_world", k)
         r = plan(pb, scn.planner, np.random.default_rng(0), keep_population=False)
         clr = pb.cspace.clearance_exact(r.path_xy_m)
         assert r.feasible and clr.min() >= pb.radius_m - 1e-6
@@ -247,16 +256,10 @@ def test_the_taut_route_leaves_the_lattices_class_where_the_whole_graph_finds_a_
     # nav2_depot's random pair 16: the lattice's route (and the corridor round it) goes
     # 2.4 m from the geodesic, in another class, 2.2 % longer; few enough corners lie in
     # the ellipse of shorter paths for the whole tangent graph to be searched
-    from gaplan_mj.benchmark.problems import random_pairs
     from gaplan_mj.planner import seeding
     from gaplan_mj.planner.tangent import shortest_path
 
-    raw = {"map": {"file": "maps/ros_nav2_depot/depot.yaml"}, "units": "metres", "robot": {"margin": 0.03},
-           "start": [2.0, 2.0], "goal": [2.0, 2.0]}
-    pb = build_problem(parse_scenario(raw, source="depot", base_dir=SCENARIOS))
-    pair = random_pairs(pb.cspace, "nav2_depot", 17)[16]
-    raw.update(start=list(pair.start_xy_m), goal=list(pair.goal_xy_m))
-    pb = build_problem(parse_scenario(raw, source="depot", base_dir=SCENARIOS))
+    _, pb = _random_pair("nav2_depot", 16)
     routes = seeding.find_routes(pb, np.random.default_rng(0))
     taut = seeding.taut_route(pb, routes, 0.0)
     geodesic = shortest_path(pb.cspace, pb.start_xy_m, pb.goal_xy_m).length_m

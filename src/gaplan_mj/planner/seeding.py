@@ -204,8 +204,9 @@ def taut_route(problem: PlanningProblem, routes: Routes, extra_m: float) -> tang
     global optimum, whatever class the lattice chose. Otherwise only the corners within
     ``radius + 0.15 m`` of the route are
     used: tens of circles, so 0.01-0.15 s where the whole map's graph takes up to
-    seconds. ``extra_m`` is capped by the clearance of start and goal, which may sit
-    nearer a wall than that.
+    seconds; then, on fine maps, the whole graph again where at most
+    `TAUT_SECOND_CIRCLES` corners could beat that answer. ``extra_m`` is capped by the
+    clearance of start and goal, which may sit nearer a wall than that.
     """
     cs, r = problem.cspace, problem.radius_m
     s, g = np.asarray(problem.start_xy_m, float), np.asarray(problem.goal_xy_m, float)
@@ -215,8 +216,9 @@ def taut_route(problem: PlanningProblem, routes: Routes, extra_m: float) -> tang
     rho = r + min(extra_m, cap)
     U = 1.03 * routing.polyline_length(routes.shortest) + 0.05
     C = tangent.convex_corners(cs)
-    inside = np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho <= U
-    if int(inside.sum()) <= TAUT_FULL_CIRCLES:
+    # every path that rounds corner k is at least this long [m]: the ellipse, for either bound
+    via_m = np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho
+    if int((via_m <= U).sum()) <= TAUT_FULL_CIRCLES:
         sp = tangent.shortest_path(cs, s, g, radius_m=rho, upper_bound_m=U)
         return sp if math.isfinite(sp.length_m) else None
     # A corridor that left out a corner the route needs gives a longer way round, or
@@ -238,7 +240,7 @@ def taut_route(problem: PlanningProblem, routes: Routes, extra_m: float) -> tang
     # the SLAM maps 0.01-0.11 s, up to 2.1 % shorter; on the 0.5 m MovingAI maps, whose
     # 35 mm lattice leaves most samples to exact queries, 0.1-0.6 s for 0-0.4 %.
     U2 = best.length_m * (1.0 + 1e-6) + 1e-6
-    if int((np.linalg.norm(C - s, axis=1) + np.linalg.norm(C - g, axis=1) - 2 * rho <= U2).sum()) <= TAUT_SECOND_CIRCLES:
+    if int((via_m <= U2).sum()) <= TAUT_SECOND_CIRCLES:
         sp = tangent.shortest_path(cs, s, g, radius_m=rho, upper_bound_m=U2)
         if sp.length_m < best.length_m:
             best = sp
