@@ -154,3 +154,24 @@ def test_a_corridor_round_the_right_side_gives_the_exact_path_and_the_wrong_side
     c = tangent.shortest_path(cs, s, g, corridor=(far, 0.05))
     assert not math.isfinite(c.length_m) or c.length_m >= exact
     assert tangent.distance_to_polyline(np.array([[3.0, 3.0], [0.0, 0.0]]), np.array([[1.0, 2.0], [5.0, 2.0]])) == pytest.approx([1.0, math.hypot(1, 2)])
+
+
+def test_the_lattice_bounds_hold_the_exact_clearance_and_are_several_times_tighter_than_its_worst_error():
+    # the tangent graph leaves to exact queries only what its bounds cannot settle: the
+    # bounds must hold everywhere (inside blocks, past the lattice's edge) for the graph
+    # to be the same, and be tight for the queries to be few
+    from gaplan_mj.planner.tangent_geometry import Clearance
+
+    rng = np.random.default_rng(3)
+    occ = (rng.random((60, 90)) < 0.04).astype(np.int8) * 100
+    cs = CSpace(OccupancyGrid(occ, 0.05), 0.2)
+    assert cs.representation == "dense"
+    lo_m, size_m = cs.origin_padded_m, np.array(cs.blocked_padded.shape[::-1]) * cs.resolution_m
+    p = lo_m - 0.3 + rng.random((100_000, 2)) * (size_m + 0.6)
+    ex = cs.clearance_exact(p)
+    lo, hi = Clearance(cs).bounds(p)
+    assert np.all(lo <= ex) and np.all(ex <= hi)
+    near = np.abs(ex - 0.2) < 0.02  # what the graph's arcs and segments ask about
+    assert near.sum() > 1000
+    width = hi[near] - lo[near]
+    assert float(np.mean(width)) < 0.2 * (2.0 * cs.dense_error_m)  # 7x on this map, the docstring's 5-7x

@@ -180,7 +180,12 @@ class _Graph:
         """Whether each tangent point ``q (N, 2)`` lies on the free part of its circle."""
         ang = np.mod(np.arctan2(q[:, 1] - self.C[circ, 1], q[:, 0] - self.C[circ, 0]), 2 * math.pi)
         k = np.rint(ang / (2 * math.pi / self.n_ang)).astype(np.int64) % self.n_ang
-        return self.masks[circ, k] & (self.clr.exact(q) >= self.rho - EPS_M)
+        ok = self.masks[circ, k]
+        # only where the arc's sample is free: about a quarter of a corner's circle is,
+        # and the exact query is most of the graph's cost
+        on = np.flatnonzero(ok)
+        ok[on] = self.clr.exact(q[on]) >= self.rho - EPS_M
+        return ok
 
 
 def _end_tangents(G: _Graph, s: np.ndarray, g: np.ndarray, U: float) -> None:
@@ -228,7 +233,8 @@ def _circle_tangents(G: _Graph, s: np.ndarray, g: np.ndarray, U: float) -> None:
         idx = np.flatnonzero(ex)
         if not idx.size:
             continue
-        idx = idx[G.on_free_arc(ci[idx], q1[idx]) & G.on_free_arc(cj[idx], q2[idx])]
+        idx = idx[G.on_free_arc(ci[idx], q1[idx])]
+        idx = idx[G.on_free_arc(cj[idx], q2[idx])]
         idx = idx[segments_free(G.clr, q1[idx], q2[idx], rho)]
         if not idx.size:
             continue
