@@ -62,6 +62,36 @@ def test_vectorised_fitness_equals_the_loop():
     assert ((t["hits"] == 0) == (ref[:, 1] == 0)).all()
 
 
+def test_on_a_slam_resolution_map_the_hot_path_settles_most_near_readings_without_the_tree(monkeypatch):
+    # a 0.05 m map errs by 8.8 mm on its lattice, so readings near the radius go to the
+    # tree; in the GA's hot path only the collision test is read, and the four nodes
+    # around a sample settle it for most: the same counts with 5-9x fewer tree queries
+    from gaplan_mj.grid.cspace import CSpace
+
+    rng = np.random.default_rng(5)
+    rows = ["".join("#" if rng.random() < 0.02 and not (i < 14 and j < 14 or i > 46 and j > 76) else "." for j in range(90))
+            for i in range(60)]
+    pb, scn = inline_problem(rows, [0.35, 2.65], [4.15, 0.35], res=0.05)
+    fit = PathFitness(pb, 6, scn.planner)
+    assert fit.refine
+    asked = [0]
+    near = CSpace.clearance_near
+
+    def counted(self, p):
+        asked[0] += len(p)
+        return near(self, p)
+
+    monkeypatch.setattr(CSpace, "clearance_near", counted)
+    genes = rng.uniform(fit.xl, fit.xu, (64, 12))
+    hot = fit.terms(genes, details=False)
+    n_hot, asked[0] = asked[0], 0
+    full = fit.terms(genes, details=True)  # every reading near the radius from the tree
+    assert (full["hits"] > 0).sum() > 30
+    np.testing.assert_array_equal(hot["hits"], full["hits"])
+    np.testing.assert_array_equal(hot["fitness"], full["fitness"])
+    assert asked[0] > 1000 and asked[0] >= 5 * n_hot
+
+
 @pytest.mark.parametrize("name", ["s1", "s2", "s3"])
 def test_default_preset_is_near_the_geodesic(name):
     from gaplan_mj.grid.cspace import THRESHOLD_TOLERANCE_M

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import PlannerConfig
+from ..grid.bounds import lattice_bounds
 from ..grid.cspace import EPS_M, EXACT_ABOVE_M, NEAR_BLOCK
 from ..nav import profile as trajectory
 from . import bspline
@@ -191,8 +192,17 @@ class PathFitness:
                 xs, ys = x.ravel(), y.ravel()
                 for a in range(0, len(ii), NEAR_BLOCK):
                     jj = ii[a : a + NEAR_BLOCK]
-                    world = np.column_stack([xs[jj], ys[jj]]).astype(np.float64) * unit + origin
-                    clr[jj] = self.cs.clearance_near(world).astype(np.float32)
+                    q = np.column_stack([xs[jj], ys[jj]]).astype(np.float64)
+                    if not extra:
+                        # only the collision test is read: where the four nodes around a
+                        # sample settle it, it is settled (5-9x fewer tree queries)
+                        lo, hi = lattice_bounds(field, row, q, unit)
+                        free, hit = lo >= r_coll, hi < r_coll
+                        clr[jj[free]] = np.maximum(clr[jj[free]], r_coll)
+                        clr[jj[hit]] = 0.0
+                        open_ = ~(free | hit)
+                        jj, q = jj[open_], q[open_]
+                    clr[jj] = self.cs.clearance_near(q * unit + origin).astype(np.float32)
                 clr = clr.reshape(x.shape)
             return clr
         if extra:

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from ..grid.bounds import lattice_bounds
 from ..grid.cspace import CSpace
 
 #: A tangent point is on the free boundary if its exact clearance is within this of rho [m].
@@ -16,12 +17,6 @@ EPS_M = 1e-6
 ARC_STEP_M = 0.005
 #: Segments are bisected down to pieces this long [m].
 SEG_STEP_M = 0.005
-
-
-#: Slack on the lattice's bounds: its values are float32, off by up to 6e-8 of their size
-#: (1.5e-8 m at 0.2 m), here allowed 8 times that plus this [m].
-LATTICE_SLACK_M = 1e-7
-LATTICE_SLACK_REL = 2.0**-21
 
 
 class Clearance:
@@ -34,31 +29,14 @@ class Clearance:
         self.dense = self.lattice is not None
 
     def bounds(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(lo, hi)``, each ``(N,)`` [m], for points ``p (N, 2)`` [m].
-
-        The lattice's values are exact at its nodes and clearance is 1-Lipschitz, so
-        each of the four nodes around a point bounds it by its value -+ its distance.
-        Near the walls the four together are 5-7x tighter than the nearest node +- the
-        lattice's worst error, so fewer points are left to the exact query (the tangent
-        graph's main cost); any valid bounds give the same graph."""
+        """``(lo, hi)``, each ``(N,)`` [m], for points ``p (N, 2)`` [m]: the lattice's
+        four nodes around each (`gaplan_mj.grid.bounds`); any valid bounds give the same
+        graph, tighter ones with fewer exact queries."""
         if not self.dense:
             c = self.cs.clearance_exact(p)
             return c, c
-        f, origin, node_m, w = self.lattice
-        q = (np.asarray(p, np.float64).reshape(-1, 2) - origin) * (1.0 / node_m)
-        ix = np.clip(np.floor(q[:, 0]).astype(np.intp), 0, w - 2)
-        iy = np.clip(np.floor(q[:, 1]).astype(np.intp), 0, f.size // w - 2)
-        fx, fy = q[:, 0] - ix, q[:, 1] - iy  # outside [0, 1] past the lattice's edge: still valid
-        base = iy * w + ix
-        lo = np.full(len(q), -np.inf)
-        hi = np.full(len(q), np.inf)
-        for dy in (0, 1):
-            for dx in (0, 1):
-                v = f[base + (dy * w + dx)].astype(np.float64)
-                r = node_m * np.hypot(fx - dx, fy - dy)
-                np.maximum(lo, v - r, out=lo)
-                np.minimum(hi, v + r, out=hi)
-        return lo - (LATTICE_SLACK_M + LATTICE_SLACK_REL * np.abs(lo)), hi + (LATTICE_SLACK_M + LATTICE_SLACK_REL * hi)
+        f, origin, node_m, row = self.lattice
+        return lattice_bounds(f, row, (np.asarray(p, np.float64).reshape(-1, 2) - origin) * (1.0 / node_m), node_m)
 
     def exact(self, p: np.ndarray) -> np.ndarray:
         return self.cs.clearance_exact(p)
