@@ -130,3 +130,75 @@ def test_lab_is_not_pooled_and_export_writes_every_wall(tmp_path):
     path.write_text(depot.to_xml())
     m = mujoco.MjModel.from_xml_path(str(path))
     assert m.ngeom > depot.model.ngeom and m.geom("wall_0").id >= 0
+
+
+def _drive_cone(plant: Plant, torques, carry_at: dict, steps: int, every: int = 10):
+    """As `_drive`, hearing across the default sonar cone (`Plant.sonar_cone`) instead of
+    reading the rangefinders: qpos per step, ranges and incidences per sensed step."""
+    import math
+
+    from gaplan_mj.nav.raycast import cone_offsets
+
+    cone, idx = cone_offsets(math.radians(15.0)), np.arange(8)
+    q, heard = [], []
+    for k in range(steps):
+        if k in carry_at:
+            plant.carry(*carry_at[k])
+        plant.actuate(*torques[k])
+        plant.step()
+        if k % every == 0:
+            heard.append(np.concatenate(plant.sonar_cone(idx, cone)))
+        q.append(plant.data.qpos.copy())
+    return np.array(q), np.array(heard)
+
+
+def test_with_the_rays_apart_the_depot_steps_and_hears_bit_for_bit_like_the_whole_map(monkeypatch):
+    """Only the boxes the body can touch in the physics, the rest in the rays' own model
+    (`gaplan_mj.sim.ray_walls`): driven into the walls and carried into a denser part
+    (both pools grow), the positions and what the sonar cone hears (ranges and
+    incidences) are the whole map's, bit for bit, with a fraction of the boxes in reach
+    in the physics."""
+    from gaplan_mj.sim import ray_walls, scene as scene_mod
+
+    grid = _depot()
+    start = np.array([1.5, 1.5])
+    tight = lambda b, x, y, r: len(walls.boxes_within(b, x, y, r))  # noqa: E731 - no headroom: both pools must grow
+    monkeypatch.setattr(scene_mod, "initial_slots", tight)
+    monkeypatch.setattr(ray_walls, "initial_slots", tight)
+    apart = Plant(build_scene(grid, start, 0.3, rays_apart=True))
+    whole = Plant(build_scene(grid, start, 0.3, pool=False))
+    assert apart.rays is not None and Plant(build_scene(grid, start, 0.3)).rays is None and whole.pool is None
+    n_touch, n_rays = len(apart.scene.pool_slots), len(apart.rays.slots)
+    rng = np.random.default_rng(5)
+    steps = 3000
+    torques = np.repeat(rng.uniform(-0.06, 0.12, (steps // 100, 2)), 100, axis=0)
+    # carried beside cluttered walls (30 and 27 boxes within the body's reach there)
+    carry_at = {1000: (15.16, 4.37, 1.0), 2000: (12.9, 12.56, -2.0)}
+    qa, ha = _drive_cone(apart, torques, carry_at, steps)
+    qb, hb = _drive_cone(whole, torques, carry_at, steps)
+    assert np.array_equal(qa, qb)
+    assert np.array_equal(ha, hb)
+    assert len(apart.scene.pool_slots) > n_touch and len(apart.rays.slots) > n_rays  # both grew
+    r = hb[:, :8]
+    assert (r > walls.TOUCH_M).sum() > 500 and ((r > 0) & (r <= walls.TOUCH_M)).sum() > 50  # far walls and near ones heard
+    assert (hb[:, 8:] > 0).sum() > 500  # incidences off the walls
+    assert 5 * len(apart.scene.pool_slots) < len(apart.rays.slots)  # the physics holds a fraction of the boxes in reach
+
+
+def test_with_the_rays_apart_a_wall_touched_before_the_next_refresh_still_collides():
+    """The body's pool alone holds the walls it can touch before the next refresh: pushed
+    0.45 m into a wall 0.6 m off at the refresh, it stops there as in the whole map."""
+    grid = _depot()
+    start = np.array([0.15 + 0.6, 2.0])
+    apart, whole = Plant(build_scene(grid, start, np.pi, rays_apart=True)), Plant(build_scene(grid, start, np.pi, pool=False))
+    q, touched = [], []
+    for plant in (apart, whole):
+        plant.push((-40.0, 0.0))
+        hit = False
+        for _ in range(1500):
+            plant.step()
+            hit |= plant.touching_walls()
+        touched.append(hit)
+        q.append(plant.data.qpos.copy())
+    assert touched == [True, True] and apart.pool.refreshes == 1
+    assert np.array_equal(q[0], q[1])

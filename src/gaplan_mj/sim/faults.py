@@ -13,6 +13,7 @@ import numpy as np
 from ..nav.events import Event, event
 from .plant import Plant, yaw_of
 from .scene import Scene, build_scene
+from .sensors import mujoco_senses
 from . import map_error
 from .walkers import Route
 
@@ -36,7 +37,8 @@ def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False, 
     physical is there; shifted by ``world.map_error``), and what lives in the world only
     (the true left wheel, the floor's friction, boxes the map does not hold, people, the
     map error's clutter, kept clear of the start and ``keep_clear_xy_m``, the goals). A
-    big map's walls are pooled (`gaplan_mj.sim.walls`), unless a viewer shows them."""
+    big map's walls are pooled (`gaplan_mj.sim.walls`), unless a viewer shows them; in
+    a run that never reads MuJoCo's rangefinders, with the sonar cone's rays apart."""
     f = scn.faults
     walkers = [(w.radius_m, tuple(Route(w.path, w.speed_mps, w.start_s, w.wait_s, w.loop).at(0.0))) for w in scn.world.walkers]
     boxes, walls = unmapped_boxes(scn, grid), None
@@ -50,7 +52,7 @@ def world_scene(scn, grid, start_xy_m, yaw_rad: float, *, viewer: bool = False, 
             return map_error.shifted(xyxy, me.wall_shift_m, np.random.default_rng([me.seed, 1]))
     return build_scene(grid, start_xy_m, yaw_rad, timestep_s=scn.sim.timestep, floor_friction=f.floor_friction,
                        left_wheel_radius_scale=1.0 + f.wheel_radius_error, obstacles_xyxy_m=boxes,
-                       pool=False if viewer else None, walkers=walkers, world_walls=walls)
+                       pool=False if viewer else None, walkers=walkers, world_walls=walls, rays_apart=not mujoco_senses(scn))
 
 
 def set_down(cspace, x: float, y: float) -> tuple[float, float]:

@@ -26,7 +26,7 @@ from ..nav.profile import PathProfile, limits_from, profile
 from .faults import FaultSchedule, world_scene
 from .log import COLLISIONS_LISTED, Collisions, Crosstrack, SimResult, TickLog
 from .plant import Plant
-from .sensors import Sensors, reads_rangefinders
+from .sensors import Sensors, mujoco_senses
 from .walkers import Walkers
 from .scene import Scene
 
@@ -127,14 +127,6 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
         plant.close()
     wall_s = time.perf_counter() - t0
     return _result(sup, sw, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission, walkers)
-
-
-def mujoco_senses(scn: Scenario) -> bool:
-    """Whether a run's tick steps compute MuJoCo's sensors: only where something reads
-    its rangefinders (the sonars' one ray, ideal sensors, the walkers' look). Across a
-    cone the sonars cast their own rays, and a step that computes eight rangefinders
-    against every wall box costs a SLAM map's scene several plain steps."""
-    return reads_rangefinders(scn.robot.sensors) or bool(scn.world.walkers)
 
 
 def _ticks(s, dt_s: float) -> tuple[int, int, TickLog]:

@@ -1,10 +1,11 @@
 """The plant: the one owner of MuJoCo's ``MjData``. It reads what the robot's hardware
 reports (wheel encoders and speeds, the gyro, the sonars on sensor ticks), applies the
 motor torques, steps the physics, and answers the simulation's own questions (the true
-pose, contacts with the walls) that no robot component may ask.
+pose, contacts with the walls) that no robot component may ask. With a pooled scene's
+rays apart it also holds the walls the sonar cone's rays meet (`RayWalls`).
 
 MuJoCo's sensors are computed on sensing steps only, which the loop asks for on the
-ticks where something reads the rangefinders (`gaplan_mj.sim.loop.mujoco_senses`: one
+ticks where something reads the rangefinders (`gaplan_mj.sim.sensors.mujoco_senses`: one
 ray, ideal sensors, walkers): eight rays against every wall box each 2 ms step would
 triple the cost of a step, and on a SLAM map's scene one sensing step costs several
 plain ones.
@@ -21,7 +22,8 @@ import numpy as np
 
 from .scene import WALL_HEIGHT_M, WALL_PREFIXES, Scene, grown
 from .walkers import WALKER_PREFIX
-from .walls import GROWTH, WallPool, reach_m
+from .ray_walls import RayWalls
+from .walls import GROWTH, TOUCH_M, WallPool, reach_m
 
 SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
 
@@ -63,10 +65,14 @@ class Plant:
         self.sonar_mounts = sonar_poses(m)
         self.torque_limit_Nm = float(m.actuator_ctrlrange[0, 1])
         self._view = None
-        self.pool = None
+        self.pool = self.rays = None
         if scene.pool_slots is not None:
-            self.pool = WallPool(m, scene.pool_slots, scene.boxes_xyxy_m, WALL_HEIGHT_M, reach_m(self.sonar_range_m))
-            self._refill(float(self._qpos[0]), float(self._qpos[1]))
+            x, y, reach = float(self._qpos[0]), float(self._qpos[1]), reach_m(self.sonar_range_m)
+            if scene.rays_apart:
+                fl = m.geom("floor")
+                self.rays = RayWalls(scene.boxes_xyxy_m, WALL_HEIGHT_M, reach, x, y, (fl.pos.copy(), fl.size.copy()))
+            self.pool = WallPool(m, scene.pool_slots, scene.boxes_xyxy_m, WALL_HEIGHT_M, TOUCH_M if scene.rays_apart else reach)
+            self._refill(x, y)
             mujoco.mj_forward(self.model, self.data)
 
     def _bind(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -86,7 +92,9 @@ class Plant:
         """Refill the wall pool at ``(x, y)``; if it has too few slots, recompile the
         scene with more and carry MuJoCo's whole integration state (positions,
         velocities, warm start, controls, applied forces) across, so the run goes on
-        exactly as if the slots had always been there."""
+        exactly as if the slots had always been there. The rays' walls with them."""
+        if self.rays is not None:
+            self.rays.refresh(x_m, y_m)
         if self.pool.refresh(x_m, y_m):
             return
         need = self.pool.needed(x_m, y_m)
@@ -152,18 +160,22 @@ class Plant:
         m, d, K = self.model, self.data, len(offsets_rad)
         r, inc = np.full(len(idx), -1.0), np.zeros(len(idx))
         gid, dist, normal = np.zeros(K, np.int32), np.zeros(K), np.zeros(3 * K)
+        lo, hi = (self._g_lo, self._g_hi) if self.rays is None else self.rays.wall_ids
         for j, i in enumerate(np.asarray(idx, int)):
             s = self._sites[i]
             z = d.site_xmat[s][2::3]  # the site's z axis (the rangefinder's)
             a = math.atan2(z[1], z[0]) + offsets_rad
             u = np.column_stack([np.cos(a), np.sin(a), np.zeros(K)])
-            mujoco.mj_multiRay(m, d, d.site_xpos[s], u.ravel(), None, 1, int(m.site_bodyid[s]), gid, dist, normal, K, self.sonar_range_m)
+            if self.rays is None:
+                mujoco.mj_multiRay(m, d, d.site_xpos[s], u.ravel(), None, 1, int(m.site_bodyid[s]), gid, dist, normal, K, self.sonar_range_m)
+            else:  # all a ray can meet: the floor and every wall in reach, the robot left out
+                self.rays.cast(d.site_xpos[s], u.ravel(), gid, dist, normal, self.sonar_range_m)
             got = (dist >= 0.0) & (dist < self.sonar_range_m)
             if not got.any():
                 continue
             k = int(np.argmin(np.where(got, dist, np.inf)))
             r[j] = dist[k]
-            if self._g_lo <= gid[k] < self._g_hi:
+            if lo <= gid[k] < hi:
                 inc[j] = math.acos(min(abs(float(u[k] @ normal[3 * k:3 * k + 3])), 1.0))
         return r, inc
 

@@ -20,7 +20,7 @@ from ..grid.maps import OccupancyGrid
 from ..grid.rectangles import merge_rectangles
 from ..robot import model_path as robot_model_path
 from .walkers import add_walkers
-from .walls import PARKED_HALF_M, PARKED_XYZ_M, POOL_MIN_BOXES, initial_slots, reach_m
+from .walls import PARKED_HALF_M, PARKED_XYZ_M, POOL_MIN_BOXES, TOUCH_M, initial_slots, reach_m
 
 WALL_HEIGHT_M = 0.5
 #: Collision bits (``models/README.md``): bit 1 the floor and what rolls on it (wheels,
@@ -51,6 +51,9 @@ class Scene:
     pool_slots: np.ndarray | None = None
     #: What rebuilds this scene with every box in place (for `to_xml` of a pooled one).
     rebuild: Callable[[], Scene] | None = field(default=None, repr=False, compare=False)
+    #: A pooled scene's slots hold only the boxes the body can touch, and the sonar
+    #: cone's rays meet the rest in a model of their own (`gaplan_mj.sim.ray_walls`).
+    rays_apart: bool = False
 
     def to_xml(self) -> str:
         """The scene as MJCF, every wall in place (a pooled scene is written whole)."""
@@ -91,12 +94,14 @@ def grown(scene: Scene, count: int) -> Scene:
     return dataclasses.replace(scene, model=model, pool_slots=slot_ids(model, count))
 
 
-def _place_walls(spec: mujoco.MjSpec, walls_xyxy_m: np.ndarray, obstacles_xyxy_m: np.ndarray, pool_at_xy_m) -> int:
+def _place_walls(spec: mujoco.MjSpec, walls_xyxy_m: np.ndarray, obstacles_xyxy_m: np.ndarray, pool_at_xy_m, rays_apart: bool) -> int:
     """Every box as a geom of its own, or (``pool_at_xy_m`` given) parked slots for
-    those in reach of that start. Returns the number of slots (0 unpooled)."""
+    those in reach of that start: of the sonars, or with ``rays_apart`` of the body.
+    Returns the number of slots (0 unpooled)."""
     if pool_at_xy_m is not None:
         boxes = np.vstack([walls_xyxy_m, obstacles_xyxy_m])
-        n_slots = initial_slots(boxes, float(pool_at_xy_m[0]), float(pool_at_xy_m[1]), reach_m(spec.sensor(SONAR_0).cutoff))
+        reach = TOUCH_M if rays_apart else reach_m(spec.sensor(SONAR_0).cutoff)
+        n_slots = initial_slots(boxes, float(pool_at_xy_m[0]), float(pool_at_xy_m[1]), reach)
         add_slots(spec, 0, n_slots)
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)  # the slots move: no static tree
         return n_slots
@@ -105,6 +110,17 @@ def _place_walls(spec: mujoco.MjSpec, walls_xyxy_m: np.ndarray, obstacles_xyxy_m
     for i, box in enumerate(obstacles_xyxy_m.tolist()):
         _add_wall(spec.worldbody, f"unmapped_{i}", *box, "unmapped_orange")
     return 0
+
+
+def _add_floor(wb, centre_xy_m: np.ndarray, half_xy_m: np.ndarray):
+    """The floor plane, a metre beyond the map on every side."""
+    floor = wb.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[float(half_xy_m[0]), float(half_xy_m[1]), 0.05],
+        pos=[float(centre_xy_m[0]), float(centre_xy_m[1]), 0.0], material="floor_grey", condim=3,
+        contype=FLOOR_BITS, conaffinity=FLOOR_BITS,
+    )
+    floor.friction = [1.0, 0.005, 0.0001]
+    return floor
 
 
 def _wheel_faults(spec: mujoco.MjSpec, floor, floor_friction: float | None, left_wheel_radius_scale: float) -> None:
@@ -135,6 +151,7 @@ def build_scene(
     pool: bool | None = None,
     walkers=(),
     world_walls: Callable[[np.ndarray], np.ndarray] | None = None,
+    rays_apart: bool = False,
 ) -> Scene:
     """Compile the map and the robot into one MuJoCo model.
 
@@ -156,6 +173,9 @@ def build_scene(
         world_walls: ``(K, 4) -> (K, 4)``: the world's walls from the map's rectangles
             (`gaplan_mj.sim.map_error`); ``Scene.walls_xyxy_m`` stays the map's, which
             is what the filter knows.
+        rays_apart: Pooled, hold only the boxes the body can touch: for a run that
+            never reads MuJoCo's rangefinders (the sonar cone's rays meet the walls in
+            `gaplan_mj.sim.ray_walls.RayWalls`).
     """
     spec = mujoco.MjSpec.from_file(str(robot_model_path()))
     spec.modelname = "gaplan_scene"
@@ -169,13 +189,7 @@ def build_scene(
     spec.add_material(name="floor_grey", rgba=[0.82, 0.82, 0.8, 1.0])
     spec.add_material(name="wall_grey", rgba=[0.45, 0.47, 0.5, 1.0])
     spec.add_material(name="unmapped_orange", rgba=[0.9, 0.5, 0.15, 1.0])
-    half = 0.5 * size + 1.0
-    floor = wb.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[float(half[0]), float(half[1]), 0.05],
-        pos=[float(centre[0]), float(centre[1]), 0.0], material="floor_grey", condim=3,
-        contype=FLOOR_BITS, conaffinity=FLOOR_BITS,
-    )
-    floor.friction = [1.0, 0.005, 0.0001]
+    floor = _add_floor(wb, centre, 0.5 * size + 1.0)
     wb.add_light(name="sun", pos=[float(centre[0]), float(centre[1]), 6.0], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL),
                  diffuse=[0.7, 0.7, 0.7], specular=[0.1, 0.1, 0.1], castshadow=0)
     rects = merge_rectangles(grid.solid)
@@ -185,7 +199,8 @@ def build_scene(
     physical = xyxy if world_walls is None else world_walls(xyxy)
     boxes = np.vstack([physical, obstacles])
     pooled = len(boxes) > POOL_MIN_BOXES if pool is None else bool(pool)
-    n_slots = _place_walls(spec, physical, obstacles, start_xy_m if pooled else None)
+    rays_apart = pooled and bool(rays_apart)
+    n_slots = _place_walls(spec, physical, obstacles, start_xy_m if pooled else None, rays_apart)
     if len(walkers):
         add_walkers(spec, [w[0] for w in walkers], np.array([w[1] for w in walkers], float))
     base = spec.body("base")
@@ -201,4 +216,4 @@ def build_scene(
                            walkers=walkers, world_walls=world_walls)
 
     return Scene(spec=spec, model=model, walls_xyxy_m=xyxy, n_blocked_cells=int(grid.solid.sum()), boxes_xyxy_m=boxes,
-                 pool_slots=slots, rebuild=rebuild)
+                 pool_slots=slots, rebuild=rebuild, rays_apart=rays_apart)

@@ -56,6 +56,14 @@ def reads_rangefinders(cfg) -> bool:
     return bool(cfg.ideal) or len(cone_offsets(cfg.cone_half_rad)) == 1
 
 
+def mujoco_senses(scn) -> bool:
+    """Whether a run's tick steps compute MuJoCo's sensors: only where something reads
+    its rangefinders (the sonars' one ray, ideal sensors, the walkers' look). Across a
+    cone the sonars cast their own rays, and a step that computes eight rangefinders
+    against every wall box costs a SLAM map's scene several plain steps."""
+    return reads_rangefinders(scn.robot.sensors) or bool(scn.world.walkers)
+
+
 class SonarModel:
     """What the sonars report at each tick.
 

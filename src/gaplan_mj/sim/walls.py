@@ -20,7 +20,9 @@ the axle can meet the body before the next refresh, so only their slots keep the
 walls' collision bits; the others are rays' alone (a rangefinder or ``mj_multiRay``
 does not read the bits), and the bitmask test drops them first. On the linorobot lab
 (985 slots) that halves MuJoCo's step; the contacts are the ones every box colliding
-gives, bit for bit (`tests/test_walls.py`).
+gives, bit for bit (`tests/test_walls.py`). Where nothing reads MuJoCo's
+rangefinders, the physics' pool holds only those few, and the sonar cone's rays meet
+the rest in a model of their own (`gaplan_mj.sim.ray_walls`).
 """
 
 from __future__ import annotations
