@@ -202,3 +202,22 @@ def test_with_the_rays_apart_a_wall_touched_before_the_next_refresh_still_collid
         q.append(plant.data.qpos.copy())
     assert touched == [True, True] and apart.pool.refreshes == 1
     assert np.array_equal(q[0], q[1])
+
+
+def test_a_scene_with_the_rays_apart_is_refused_to_a_run_that_reads_the_rangefinders():
+    """Ideal sensors read MuJoCo's rangefinders, which see only the physics' walls: a
+    scene built for the cone, handed to such a run, would hear nothing past 0.75 m."""
+    import pytest
+
+    from gaplan_mj.planner.problem import build_problem
+    from gaplan_mj.sim import simulate, world_scene
+
+    scn = load_scenario(SCENARIOS / "depot_30m.yaml")
+    pb = build_problem(scn)
+    scene = world_scene(scn, pb.grid, pb.start_xy_m, 0.0)
+    assert scene.rays_apart
+    ideal = load_scenario(SCENARIOS / "depot_30m.yaml", ["robot.sensors.ideal=true"])
+    assert not world_scene(ideal, pb.grid, pb.start_xy_m, 0.0).rays_apart
+    path = np.array([pb.start_xy_m, pb.start_xy_m + [0.5, 0.0]])
+    with pytest.raises(ValueError, match="rays_apart"):
+        simulate(ideal, pb.cspace, path, path[-1], scene=scene)
