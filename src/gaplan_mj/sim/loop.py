@@ -70,10 +70,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     prof = profile(path_xy_m, lim)
     yaw0 = start_yaw(scn, prof, start_heading_rad)
     mission = mission or Mission([Goal(np.asarray(goal_xy_m, float))], None, s.goal_tolerance, math.radians(s.goal_heading_tolerance_deg))
-    scene = scene or world_scene(scn, cspace.grid, prof.xy_m[0], yaw0, viewer=viewer, keep_clear_xy_m=[g.xy_m for g in mission.goals])
-    if scene.rays_apart and mujoco_senses(scn):
-        raise ValueError("simulate: the scene holds only the walls the body can touch (rays_apart), but this run reads "
-                         "MuJoCo's rangefinders; build its scene with world_scene(scn, ...)")
+    scene = _checked(scn, scene or world_scene(scn, cspace.grid, prof.xy_m[0], yaw0, viewer=viewer, keep_clear_xy_m=[g.xy_m for g in mission.goals]))
     plant = Plant(scene)
     dt = plant.dt
     faults, sensors = FaultSchedule(scn.faults, dt, rng, cspace), Sensors(scn.robot.sensors, plant, scene.boxes_xyxy_m, rng)
@@ -130,6 +127,14 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
         plant.close()
     wall_s = time.perf_counter() - t0
     return _result(sup, sw, plant, log, track, hits, prof, yaw0, cspace, (step + 1), wall_s, mission, walkers)
+
+
+def _checked(scn: Scenario, scene: Scene) -> Scene:
+    """``scene``, if it holds every wall this run's sensors can read."""
+    if scene.rays_apart and mujoco_senses(scn):
+        raise ValueError("simulate: the scene holds only the walls the body can touch (rays_apart), but this run reads "
+                         "MuJoCo's rangefinders; build its scene with world_scene(scn, ...)")
+    return scene
 
 
 def _ticks(s, dt_s: float) -> tuple[int, int, TickLog]:
