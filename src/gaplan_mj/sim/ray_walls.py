@@ -18,7 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .scene import add_slots, slot_ids
+from .scene import WALL_RGBA, add_slots, slot_ids
 from .walls import GROWTH, WallPool, initial_slots
 
 
@@ -37,7 +37,7 @@ class RayWalls:
     def __init__(self, boxes_xyxy_m: np.ndarray, height_m: float, reach: float, x_m: float, y_m: float, floor):
         self.spec = mujoco.MjSpec()
         self.spec.modelname = "gaplan_sonar_walls"
-        self.spec.add_material(name="wall_grey", rgba=[0.45, 0.47, 0.5, 1.0])
+        self.spec.add_material(name="wall_grey", rgba=WALL_RGBA)
         self.spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)  # the slots move
         self.spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[float(v) for v in floor[0]],
                                      size=[float(v) for v in floor[1]])

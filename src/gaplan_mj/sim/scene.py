@@ -23,6 +23,8 @@ from .walkers import add_walkers
 from .walls import PARKED_HALF_M, PARKED_XYZ_M, POOL_MIN_BOXES, TOUCH_M, initial_slots, reach_m
 
 WALL_HEIGHT_M = 0.5
+#: The walls' colour (material ``wall_grey``).
+WALL_RGBA = [0.45, 0.47, 0.5, 1.0]
 #: Collision bits (``models/README.md``): bit 1 the floor and what rolls on it (wheels,
 #: caster, skid), bit 2 the walls; the robot's body has both. A wheel inside the
 #: outline never meets a wall before the body does, so that pair is never tested.
@@ -187,7 +189,7 @@ def build_scene(
     spec.stat.center = [float(centre[0]), float(centre[1]), 0.0]
     spec.stat.extent = float(max(size.max(), 1.0))
     spec.add_material(name="floor_grey", rgba=[0.82, 0.82, 0.8, 1.0])
-    spec.add_material(name="wall_grey", rgba=[0.45, 0.47, 0.5, 1.0])
+    spec.add_material(name="wall_grey", rgba=WALL_RGBA)
     spec.add_material(name="unmapped_orange", rgba=[0.9, 0.5, 0.15, 1.0])
     floor = _add_floor(wb, centre, 0.5 * size + 1.0)
     wb.add_light(name="sun", pos=[float(centre[0]), float(centre[1]), 6.0], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL),
