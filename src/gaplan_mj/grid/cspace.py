@@ -195,8 +195,9 @@ class CSpace:
         self._node_m = self.resolution_m / self.subcell
         self._field = field
         self._inv_node = 1.0 / self._node_m
-        # a nearest-node reading is within half a lattice diagonal of the truth (+ float32)
+        # a nearest-node reading errs by half a lattice diagonal (+ float32); past `EXACT_ABOVE_M`, `refine` re-queries
         self.dense_error_m = 0.5 * math.sqrt(2.0) * self._node_m + 1e-6
+        self.refines = self.dense_error_m > EXACT_ABOVE_M
 
     def _build_sparse(self) -> None:
         b = self._blocked_pad
@@ -332,9 +333,8 @@ class CSpace:
 
     def refine(self, xy_m: np.ndarray, clearance_m: np.ndarray, threshold_m: float) -> np.ndarray:
         """Dense readings ``(N,)`` made exact where they lie within the field's error of
-        ``threshold_m``, the only ones a threshold test can get wrong, on maps whose
-        lattice error exceeds `EXACT_ABOVE_M`."""
-        if self.dense_error_m <= EXACT_ABOVE_M:
+        ``threshold_m``, the only ones a threshold test can get wrong, if `refines`."""
+        if not self.refines:
             return clearance_m
         amb = np.flatnonzero(np.abs(clearance_m - threshold_m) < self.dense_error_m)
         if amb.size:

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..config import PlannerConfig
 from ..grid.bounds import lattice_bounds
-from ..grid.cspace import EPS_M, EXACT_ABOVE_M, NEAR_BLOCK
+from ..grid.cspace import EPS_M, NEAR_BLOCK
 from ..nav import profile as trajectory
 from . import bspline
 from .problem import PlanningProblem
@@ -72,7 +72,7 @@ class PathFitness:
         self.xu = np.tile(hi, self.n)
         self.n_evals = 0
         self._lat = self.cs.lattice()
-        self.refine = self._lat is not None and self.cs.dense_error_m > EXACT_ABOVE_M
+        self.refine = self._lat is not None and self.cs.refines
 
     def samples(self, genes: np.ndarray, density: int = 1) -> np.ndarray:
         """Spline samples ``(n_pop, M, 2)`` [m], consecutive samples <= max_step / density apart."""
