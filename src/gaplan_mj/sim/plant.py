@@ -23,7 +23,7 @@ import numpy as np
 from .scene import WALL_HEIGHT_M, WALL_PREFIXES, Scene, grown
 from .walkers import WALKER_PREFIX
 from .ray_walls import RayWalls
-from .walls import GROWTH, TOUCH_M, WallPool, reach_m
+from .walls import TOUCH_M, WallPool, reach_m
 
 SONAR_NAMES = [f"sonar_{i}" for i in range(8)]
 
@@ -97,8 +97,7 @@ class Plant:
             self.rays.refresh(x_m, y_m)
         if self.pool.refresh(x_m, y_m):
             return
-        need = self.pool.needed(x_m, y_m)
-        scene = grown(self.scene, max(need, int(GROWTH * len(self.scene.pool_slots))))
+        scene = grown(self.scene, self.pool.grown_slots(x_m, y_m))
         spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
         old_m, old_d = self.model, self.data
         state = np.empty(mujoco.mj_stateSize(old_m, spec))

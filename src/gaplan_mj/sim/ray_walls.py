@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from .scene import WALL_RGBA, add_slots, slot_ids
-from .walls import GROWTH, WallPool, initial_slots
+from .walls import WallPool, initial_slots
 
 
 class RayWalls:
@@ -58,8 +58,7 @@ class RayWalls:
         """Fill the slots with the boxes in reach of ``(x, y)`` [m], growing the model
         if they are too few, and place them (the kinematics the rays read)."""
         if not self.pool.refresh(x_m, y_m):
-            have = len(self.slots)
-            n = max(self.pool.needed(x_m, y_m), int(GROWTH * have))
+            have, n = len(self.slots), self.pool.grown_slots(x_m, y_m)
             add_slots(self.spec, have, n - have)
             self._compile(n)
             self.pool.rebind(self.model, self.slots)

@@ -104,6 +104,11 @@ class WallPool:
         """How many slots a refresh at ``(x, y)`` [m] fills."""
         return len(boxes_within(self._boxes, x_m, y_m, self.reach))
 
+    def grown_slots(self, x_m: float, y_m: float) -> int:
+        """Slots for the model to grow to when a refresh at ``(x, y)`` [m] finds too few:
+        what it fills, and at least `GROWTH` times as many as now."""
+        return max(self.needed(x_m, y_m), int(GROWTH * len(self.slots)))
+
     def _bind(self, model: mujoco.MjModel, slot_geoms: np.ndarray) -> None:
         self._m = model
         self.slots = np.asarray(slot_geoms, int)
