@@ -25,14 +25,13 @@ class Clearance:
 
     def __init__(self, cs: CSpace):
         self.cs = cs
-        self.lattice = cs.lattice()
-        self.dense = self.lattice is not None
+        self.lattice = cs.lattice()  # None: sparse
 
     def bounds(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(lo, hi)``, each ``(N,)`` [m], for points ``p (N, 2)`` [m]: the lattice's
         four nodes around each (`gaplan_mj.grid.bounds`); any valid bounds give the same
         graph, tighter ones with fewer exact queries."""
-        if not self.dense:
+        if self.lattice is None:
             c = self.cs.clearance_exact(p)
             return c, c
         f, origin, node_m, row = self.lattice
