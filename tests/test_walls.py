@@ -3,6 +3,7 @@ steps exactly as the scene with every box does."""
 
 import mujoco
 import numpy as np
+import pytest
 
 from conftest import SCENARIOS
 from gaplan_mj.config import load_scenario
@@ -16,18 +17,32 @@ def _depot():
     return load_grid(load_scenario(SCENARIOS / "depot_30m.yaml"))
 
 
-def _drive(plant: Plant, torques, carry_at: dict, steps: int, every: int = 10):
-    """Step with the given torques ``(steps, 2)``, sensing every ``every``-th step; carry the
-    robot where ``carry_at[step]`` says. Returns qpos and sonar/gyro per sensed step."""
+def _rangefinders(plant: Plant) -> np.ndarray:
+    return np.concatenate([plant.sonar(), [plant.gyro_logged()]])
+
+
+def _cone(plant: Plant) -> np.ndarray:
+    """What the default sonar cone hears (`Plant.sonar_cone`): ranges, then incidences."""
+    import math
+
+    from gaplan_mj.nav.raycast import cone_offsets
+
+    return np.concatenate(plant.sonar_cone(np.arange(8), cone_offsets(math.radians(15.0))))
+
+
+def _drive(plant: Plant, torques, carry_at: dict, steps: int, every: int = 10, hear=_rangefinders):
+    """Step with the given torques ``(steps, 2)``, hearing every ``every``-th step (MuJoCo's
+    sensors computed in it when ``hear`` reads the rangefinders); carry the robot where
+    ``carry_at[step]`` says. Returns qpos per step and ``hear(plant)`` per sensed step."""
     q, sensed = [], []
     for k in range(steps):
         if k in carry_at:
             plant.carry(*carry_at[k])
         plant.actuate(*torques[k])
         tick = k % every == 0
-        plant.step(sense=tick)
+        plant.step(sense=tick and hear is _rangefinders)
         if tick:
-            sensed.append(np.concatenate([plant.sonar(), [plant.gyro_logged()]]))
+            sensed.append(hear(plant))
         q.append(plant.data.qpos.copy())
     return np.array(q), np.array(sensed)
 
@@ -92,14 +107,18 @@ def test_contacts_with_pooled_walls_are_counted():
     assert touched
 
 
-def test_a_wall_touched_before_the_next_refresh_collides_as_in_the_whole_map():
+@pytest.mark.parametrize("rays_apart", [False, True])
+def test_a_wall_touched_before_the_next_refresh_collides_as_in_the_whole_map(rays_apart):
     """The robot pushed 0.45 m into a wall that stood 0.6 m from its axle when the slots
     were filled, never driving far enough for another refresh: the slot kept the walls'
     collision bits (`walls.TOUCH_M`), so it stops at the wall exactly as the scene with
-    every box does; one left out would let it through."""
+    every box does; one left out would let it through. With the rays apart the body's
+    pool alone holds the walls it can touch, and the same holds."""
     grid = _depot()
     start = np.array([0.15 + 0.6, 2.0])  # the depot's west wall's face is x = 0.15 there
-    pooled, whole = Plant(build_scene(grid, start, np.pi)), Plant(build_scene(grid, start, np.pi, pool=False))
+    pooled = Plant(build_scene(grid, start, np.pi, rays_apart=rays_apart))
+    whole = Plant(build_scene(grid, start, np.pi, pool=False))
+    assert (pooled.rays is not None) == rays_apart
     touched = [False, False]
     q = []
     for i, plant in enumerate((pooled, whole)):
@@ -132,26 +151,6 @@ def test_lab_is_not_pooled_and_export_writes_every_wall(tmp_path):
     assert m.ngeom > depot.model.ngeom and m.geom("wall_0").id >= 0
 
 
-def _drive_cone(plant: Plant, torques, carry_at: dict, steps: int, every: int = 10):
-    """As `_drive`, hearing across the default sonar cone (`Plant.sonar_cone`) instead of
-    reading the rangefinders: qpos per step, ranges and incidences per sensed step."""
-    import math
-
-    from gaplan_mj.nav.raycast import cone_offsets
-
-    cone, idx = cone_offsets(math.radians(15.0)), np.arange(8)
-    q, heard = [], []
-    for k in range(steps):
-        if k in carry_at:
-            plant.carry(*carry_at[k])
-        plant.actuate(*torques[k])
-        plant.step()
-        if k % every == 0:
-            heard.append(np.concatenate(plant.sonar_cone(idx, cone)))
-        q.append(plant.data.qpos.copy())
-    return np.array(q), np.array(heard)
-
-
 def test_with_the_rays_apart_the_depot_steps_and_hears_bit_for_bit_like_the_whole_map(monkeypatch):
     """Only the boxes the body can touch in the physics, the rest in the rays' own model
     (`gaplan_mj.sim.ray_walls`): driven into the walls and carried into a denser part
@@ -174,8 +173,8 @@ def test_with_the_rays_apart_the_depot_steps_and_hears_bit_for_bit_like_the_whol
     torques = np.repeat(rng.uniform(-0.06, 0.12, (steps // 100, 2)), 100, axis=0)
     # carried beside cluttered walls (30 and 27 boxes within the body's reach there)
     carry_at = {1000: (15.16, 4.37, 1.0), 2000: (12.9, 12.56, -2.0)}
-    qa, ha = _drive_cone(apart, torques, carry_at, steps)
-    qb, hb = _drive_cone(whole, torques, carry_at, steps)
+    qa, ha = _drive(apart, torques, carry_at, steps, hear=_cone)
+    qb, hb = _drive(whole, torques, carry_at, steps, hear=_cone)
     assert np.array_equal(qa, qb)
     assert np.array_equal(ha, hb)
     assert len(apart.scene.pool_slots) > n_touch and len(apart.rays.slots) > n_rays  # both grew
@@ -185,30 +184,9 @@ def test_with_the_rays_apart_the_depot_steps_and_hears_bit_for_bit_like_the_whol
     assert 5 * len(apart.scene.pool_slots) < len(apart.rays.slots)  # the physics holds a fraction of the boxes in reach
 
 
-def test_with_the_rays_apart_a_wall_touched_before_the_next_refresh_still_collides():
-    """The body's pool alone holds the walls it can touch before the next refresh: pushed
-    0.45 m into a wall 0.6 m off at the refresh, it stops there as in the whole map."""
-    grid = _depot()
-    start = np.array([0.15 + 0.6, 2.0])
-    apart, whole = Plant(build_scene(grid, start, np.pi, rays_apart=True)), Plant(build_scene(grid, start, np.pi, pool=False))
-    q, touched = [], []
-    for plant in (apart, whole):
-        plant.push((-40.0, 0.0))
-        hit = False
-        for _ in range(1500):
-            plant.step()
-            hit |= plant.touching_walls()
-        touched.append(hit)
-        q.append(plant.data.qpos.copy())
-    assert touched == [True, True] and apart.pool.refreshes == 1
-    assert np.array_equal(q[0], q[1])
-
-
 def test_a_scene_with_the_rays_apart_is_refused_to_a_run_that_reads_the_rangefinders():
     """Ideal sensors read MuJoCo's rangefinders, which see only the physics' walls: a
     scene built for the cone, handed to such a run, would hear nothing past 0.75 m."""
-    import pytest
-
     from gaplan_mj.planner.problem import build_problem
     from gaplan_mj.sim import simulate, world_scene
 
