@@ -66,7 +66,8 @@ class Odometry:
         """Absolute wheel angles [rad] -> (distance, rotation) increments this update.
         With ``dth_gyro`` [rad] (the gyro's yaw rate times dt) the rotation comes from it
         instead of the wheel difference, which a wrong wheel radius or a slide corrupts."""
-        tl, tr = self.ticks(phi_l), self.ticks(phi_r)
+        # `ticks`, written out: every physics step
+        tl, tr = math.floor(phi_l * self.r / self.tick), math.floor(phi_r * self.r / self.tick)
         if self._tl is None:
             self._tl, self._tr = tl, tr
             return 0.0, 0.0
@@ -124,15 +125,20 @@ class PathTracker:
 
     def locate(self, px: float, py: float) -> tuple[float, float, float, float]:
         """``(s [m], crosstrack [m], path heading [rad], curvature [1/m])`` at the projection."""
-        i, n = self.i, self.n
-        d = self._d2(i, px, py)
+        # the squared distances written out, not `_d2`: twice a physics step, a call each
+        # would be a tenth of the drive stack's Python
+        xs, ys, i, n = self.x, self.y, self.i, self.n
+        dx, dy = xs[i] - px, ys[i] - py
+        d = dx * dx + dy * dy
         while i + 1 < n:
-            d1 = self._d2(i + 1, px, py)
+            dx, dy = xs[i + 1] - px, ys[i + 1] - py
+            d1 = dx * dx + dy * dy
             if d1 > d:
                 break
             i, d = i + 1, d1
         while i > 0:
-            d1 = self._d2(i - 1, px, py)
+            dx, dy = xs[i - 1] - px, ys[i - 1] - py
+            d1 = dx * dx + dy * dy
             if d1 >= d:
                 break
             i, d = i - 1, d1
@@ -143,11 +149,13 @@ class PathTracker:
         self.i = i
         h = self.h[i]
         c, s = math.cos(h), math.sin(h)
-        ex, ey = px - self.x[i], py - self.y[i]
+        ex, ey = px - xs[i], py - ys[i]
         along = ex * c + ey * s
         cross = -ex * s + ey * c
-        s_m = min(max(i * self.ds + along, 0.0), (n - 1) * self.ds)
-        return s_m, cross, h, self.k[i]
+        # min(max(s, 0), end) as comparisons, the same values (a builtin's call costs more)
+        s_m, end = i * self.ds + along, (n - 1) * self.ds
+        s_m = 0.0 if s_m < 0.0 else s_m
+        return (end if end < s_m else s_m), cross, h, self.k[i]
 
     def point(self, s_m: float) -> tuple[float, float, float]:
         """``(x, y, heading)`` at arc length ``s_m`` (nearest sample below, interpolated)."""
@@ -201,7 +209,7 @@ class Ghost:
             self.s_m, self.v_mps = self.s[-1], 0.0
 
 
-@dataclass
+@dataclass(slots=True)
 class Command:
     v: float
     w: float
@@ -347,15 +355,25 @@ class RateLimiter:
         self.lim = limits
         self.v = 0.0
         self.w = 0.0
+        # the frozen limits as plain floats: read every physics step
+        self._v_max, self._w_max = limits.v_max, limits.w_max
+        self._accel, self._decel, self._w_accel, self._w_decel = limits.accel, limits.decel, limits.w_accel, limits.w_decel
 
     def __call__(self, v: float, w: float, dt: float) -> tuple[float, float]:
-        L = self.lim
-        v = max(-L.v_max, min(L.v_max, v))
-        w = max(-L.w_max, min(L.w_max, w))
-        up = L.accel if abs(v) > abs(self.v) else L.decel
-        self.v += max(-up * dt, min(up * dt, v - self.v))
-        upw = L.w_accel if abs(w) > abs(self.w) else L.w_decel
-        self.w += max(-upw * dt, min(upw * dt, w - self.w))
+        # max(-a, min(a, x)) as comparisons, the same values: every physics step
+        vm, wm = self._v_max, self._w_max
+        v = v if v < vm else vm
+        v = v if v > -vm else -vm
+        w = w if w < wm else wm
+        w = w if w > -wm else -wm
+        a = (self._accel if abs(v) > abs(self.v) else self._decel) * dt
+        dv = v - self.v
+        dv = dv if dv < a else a
+        self.v += dv if dv > -a else -a
+        a = (self._w_accel if abs(w) > abs(self.w) else self._w_decel) * dt
+        dw = w - self.w
+        dw = dw if dw < a else a
+        self.w += dw if dw > -a else -a
         return self.v, self.w
 
 
@@ -373,11 +391,16 @@ class WheelPID:
         e = target - measured
         d = 0.0 if self.prev is None else -(measured - self.prev) / dt
         self.prev = measured
-        u = self.kp * e + self.i + self.kd * d
-        if -self.lim < u < self.lim or (u >= self.lim and e < 0) or (u <= -self.lim and e > 0):
-            self.i += self.ki * e * dt
-            self.i = max(-self.lim, min(self.lim, self.i))
-        return max(-self.lim, min(self.lim, self.kp * e + self.i + self.kd * d))
+        lim, pe, dd = self.lim, self.kp * e, self.kd * d
+        u = pe + self.i + dd
+        if -lim < u < lim or (u >= lim and e < 0) or (u <= -lim and e > 0):
+            i = self.i + self.ki * e * dt
+            i = i if i < lim else lim
+            self.i = i if i > -lim else -lim
+        # max(-lim, min(lim, u)) as comparisons, the same values: every physics step
+        u = pe + self.i + dd
+        u = u if u < lim else lim
+        return u if u > -lim else -lim
 
 
 def wheel_targets(v: float, w: float, radius_m: float = WHEEL_RADIUS_M, track_m: float = TRACK_M,

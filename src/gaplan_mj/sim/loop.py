@@ -86,15 +86,18 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     v_cap, w_cap, mj_sensing = math.inf, math.inf, mujoco_senses(scn)
     if viewer:
         plant.open_viewer()
+    # the components' bound methods that stay the same through the run, looked up once:
+    # every physics step (the supervisor changes with each leg, its tracker with a replan)
+    read, on_step, gyro_rate, actuate, add_crosstrack = plant.read, est.on_step, sensors.gyro.rate, plant.actuate, track.add
     t0, step, next_progress = time.perf_counter(), 0, 1.0
     try:
         for step in range(n_max):
             t = step * dt
-            phl, phr, wl, wr, yaw_rate, tx, ty, tth = plant.read()
-            pose = est.on_step(phl, phr, sensors.gyro.rate(yaw_rate) * dt, (tx, ty, tth))
+            phl, phr, wl, wr, yaw_rate, tx, ty, tth = read()
+            pose = on_step(phl, phr, gyro_rate(yaw_rate) * dt, (tx, ty, tth))
             cmd = sup.command(pose, dt)
-            plant.actuate(*drive(*sup.gate(t, v_cap, w_cap), wl, wr, est.drive_scales, dt))
-            track.add(ct_true := sup.truth.locate(tx, ty)[1])
+            actuate(*drive(*sup.gate(t, v_cap, w_cap), wl, wr, est.drive_scales, dt))
+            add_crosstrack(ct_true := sup.truth.locate(tx, ty)[1])
             tick = step % every == 0
             if walkers is not None:
                 sup.note(walkers.step(step, plant, every * dt if tick else None, drive.v, drive.w, tx, ty))

@@ -42,7 +42,11 @@ def sonar_poses(model: mujoco.MjModel) -> np.ndarray:
 
 
 def yaw_of(q) -> float:
-    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    """The yaw [rad] of a unit quaternion ``q (4,)`` ``w, x, y, z``."""
+    return yaw_wxyz(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+
+def yaw_wxyz(w: float, x: float, y: float, z: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
@@ -116,9 +120,9 @@ class Plant:
         """One step's readings in one call (the loop's hot path): wheel angles [rad] and
         speeds [rad/s], the gyro's z rate [rad/s], and the true pose ``x, y`` [m],
         ``theta`` [rad] (the simulator's, for judging only)."""
-        q, v = self._qpos, self._qvel
-        return (float(q[self._ql]), float(q[self._qr]), float(v[self._vl]), float(v[self._vr]), float(v[5]),
-                float(q[0]), float(q[1]), yaw_of(q[3:7]))
+        # ``item``: a Python float straight from the buffer, at half float(q[i])'s cost
+        q, v = self._qpos.item, self._qvel.item
+        return q(self._ql), q(self._qr), v(self._vl), v(self._vr), v(5), q(0), q(1), yaw_wxyz(q(3), q(4), q(5), q(6))
 
     def actuate(self, torque_l_Nm: float, torque_r_Nm: float) -> None:
         self._ctrl[0] = torque_l_Nm
