@@ -267,23 +267,31 @@ class PIDController(_GhostFollower):
         c = self.cfg
         x, y, th = pose
         s_r, ct, h, kappa = self.tracker.locate(x, y)
-        self.ghost.advance(dt, self.ghost.s_m - s_r)
-        e_psi = wrap(h - th)
+        g = self.ghost
+        g.advance(dt, g.s_m - s_r)
+        e_psi = (h - th + math.pi) % (2.0 * math.pi) - math.pi  # `wrap`, written out: every physics step
         if self.prev_ct is None:
             self.prev_ct = ct
         rate = (ct - self.prev_ct) / dt
         self.prev_ct = ct
         a = dt / (dt + 0.05)
         self.d_filt += a * (rate - self.d_filt)
-        v = self.ghost.v_mps + c.kp_along * (self.ghost.s_m - s_r)
-        align = math.cos(e_psi)
-        v = max(0.0, v * align) if abs(e_psi) < TURN_FIRST_RAD else 0.0
-        v = min(v, self.lim.v_max)
+        v = g.v_mps + c.kp_along * (g.s_m - s_r)
+        # the clamps as comparisons, the same values as max / min
+        if abs(e_psi) < TURN_FIRST_RAD:
+            v = v * math.cos(e_psi)
+            v = v if v > 0.0 else 0.0
+        else:
+            v = 0.0
+        v_max = self.lim.v_max
+        v = v_max if v_max < v else v
         u_ct = c.kp_crosstrack * ct + c.ki_crosstrack * self.integral + c.kd_crosstrack * self.d_filt
         w = v * kappa + c.kp_heading * e_psi - u_ct
         if abs(w) < self.lim.w_max:
-            self.integral = max(-0.2, min(0.2, self.integral + ct * dt))
-        return Command(v, w, ct, e_psi, s_r, self.ghost.s_m)
+            i = self.integral + ct * dt
+            i = i if i < 0.2 else 0.2
+            self.integral = i if i > -0.2 else -0.2
+        return Command(v, w, ct, e_psi, s_r, g.s_m)
 
 
 class PLeaderController(_GhostFollower):
