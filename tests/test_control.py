@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from gaplan_mj.config import ControllerConfig
-from gaplan_mj.nav.control import TICK_M, Ghost, GoalApproach, Odometry, PLeaderController, RateLimiter, WheelPID, wheel_targets
+from gaplan_mj.nav.control import TICK_M, Ghost, GoalApproach, Odometry, PLeaderController
+from gaplan_mj.nav.drive import RateLimiter, WheelPID, wheel_targets
 from gaplan_mj.grid.maps import OccupancyGrid
 from gaplan_mj.sim.scene import build_scene
 from gaplan_mj.nav.profile import Limits, profile

@@ -65,8 +65,7 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
     (None: ``goal_xy_m`` alone, any heading). ``start_heading_rad``: the start place's.
     """
     rng = rng if rng is not None else np.random.default_rng(scn.planner.seed)
-    c, s = scn.controller, scn.sim
-    lim = limits_from(c)
+    c, s, lim = scn.controller, scn.sim, limits_from(scn.controller)
     prof = profile(path_xy_m, lim)
     yaw0 = start_yaw(scn, prof, start_heading_rad)
     mission = mission or Mission([Goal(np.asarray(goal_xy_m, float))], None, s.goal_tolerance, math.radians(s.goal_heading_tolerance_deg))
@@ -78,16 +77,14 @@ def simulate(scn: Scenario, cspace: CSpace, path_xy_m: np.ndarray, goal_xy_m: np
                         plant.sonar_mounts, scene.walls_xyxy_m, plant.sonar_range_m, faults.odometry_scales, sensors.sonar.cone)
     sw = Software.of(c, lim, est, plant.sonar_mounts, cspace.grid, sensors.sonar.ideal)
     leg_supervisor = LegSupervisors(scn, lim, replan, _body_clearance(cspace) if c.type == "rpp" else None, prof, sw)
-    sup = leg_supervisor(mission.goal)
-    drive, track, hits = DriveBase(lim, c, plant.torque_limit_Nm), Crosstrack(), Collisions()
+    sup, drive, track, hits = leg_supervisor(mission.goal), DriveBase(lim, c, plant.torque_limit_Nm), Crosstrack(), Collisions()
     n_max, every, log = _ticks(s, dt)
     on_replan = sw.guard.reset if sw.guard is not None else _nothing
     walkers = Walkers(scn.world.walkers, dt, s.stop_speed, lim.decel, plant.sonar_mounts, sensors.sonar.cone) if scn.world.walkers else None
     v_cap, w_cap, mj_sensing = math.inf, math.inf, mujoco_senses(scn)
     if viewer:
         plant.open_viewer()
-    # the components' bound methods that stay the same through the run, looked up once:
-    # every physics step (the supervisor changes with each leg, its tracker with a replan)
+    # looked up once, not every step: fixed for the run (not the supervisor: it changes with each leg)
     read, on_step, gyro_rate, actuate, add_crosstrack = plant.read, est.on_step, sensors.gyro.rate, plant.actuate, track.add
     t0, step, next_progress = time.perf_counter(), 0, 1.0
     try:
