@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gaplan_mj.config import ControllerConfig
-from gaplan_mj.nav.control import TICK_M, Ghost, GoalApproach, Odometry, PLeaderController
+from gaplan_mj.nav.control import TICK_M, Ghost, GoalApproach, Odometry, PathTracker, PLeaderController
 from gaplan_mj.nav.drive import RateLimiter, WheelPID, wheel_targets
 from gaplan_mj.grid.maps import OccupancyGrid
 from gaplan_mj.sim.scene import build_scene
@@ -171,3 +171,70 @@ def test_docking_stands_within_its_arrival_distance():
     assert ga.command((0.006, 0.009, 1.0)) == (0.0, 0.0)  # 1.08 cm: stands, whatever the bearing
     v, w = ga.command((-0.02, 0.0, 0.5))  # 2 cm behind, facing 0.5 rad off
     assert v == pytest.approx(0.8 * 0.02 * math.cos(0.5)) and w == pytest.approx(-1.5 * 0.5)
+
+
+def _limiter_by_min_max(state, L, v, w, dt):
+    """`RateLimiter` as it was written with min and max, for the bit-for-bit check."""
+    v = max(-L.v_max, min(L.v_max, v))
+    w = max(-L.w_max, min(L.w_max, w))
+    up = L.accel if abs(v) > abs(state[0]) else L.decel
+    state[0] += max(-up * dt, min(up * dt, v - state[0]))
+    upw = L.w_accel if abs(w) > abs(state[1]) else L.w_decel
+    state[1] += max(-upw * dt, min(upw * dt, w - state[1]))
+    return state[0], state[1]
+
+
+def _pid_by_min_max(state, kp, ki, lim, target, measured, dt):
+    """`WheelPID` (kd = 0) as it was written with min and max."""
+    e = target - measured
+    u = kp * e + state[0] + 0.0
+    if -lim < u < lim or (u >= lim and e < 0) or (u <= -lim and e > 0):
+        state[0] += ki * e * dt
+        state[0] = max(-lim, min(lim, state[0]))
+    return max(-lim, min(lim, kp * e + state[0] + 0.0))
+
+
+def test_the_drive_loops_clamps_are_min_and_max_to_the_bit():
+    # the clamps are written as comparisons for speed (README, "Simulation speed"):
+    # the same floats as min / max, signed zeros, limits met exactly and NaN included
+    rng = np.random.default_rng(7)
+    L = Limits()
+    rl, ref = RateLimiter(L), [0.0, 0.0]
+    pid, ref_i = WheelPID(0.05, 0.4, 0.0, 0.3), [0.0]
+    specials = [0.0, -0.0, L.v_max, -L.v_max, L.w_max, -L.w_max, math.nan, math.inf, -math.inf]
+    for k in range(20_000):
+        v = specials[k % len(specials)] if k % 7 == 0 else float(rng.normal(0.0, 1.0))
+        w = specials[(k // 7) % len(specials)] if k % 5 == 0 else float(rng.normal(0.0, 1.5))
+        got, want = rl(v, w, 0.002), _limiter_by_min_max(ref, L, v, w, 0.002)
+        assert [math.copysign(1.0, x) for x in got] == [math.copysign(1.0, x) for x in want] and got == want, (k, v, w)
+        target, measured = float(rng.normal(0.0, 8.0)), float(rng.normal(0.0, 8.0))
+        if k % 11 == 0:
+            target = measured + (0.3 / 0.05 if k % 2 else -0.3 / 0.05)  # the torque limit met exactly
+        t, t_ref = pid(target, measured, 0.002), _pid_by_min_max(ref_i, 0.05, 0.4, 0.3, target, measured, 0.002)
+        assert t == t_ref and math.copysign(1.0, t) == math.copysign(1.0, t_ref) and pid.i == ref_i[0], k
+
+
+def test_the_trackers_written_out_search_is_the_method_calls_to_the_bit():
+    # `PathTracker.locate` writes its squared distances out (every step, twice): the
+    # same index, crosstrack and arc length as the search by `_d2`, clamped by min / max
+    t = np.linspace(0.0, 2.0 * np.pi, 400)
+    prof = profile(np.column_stack([2.0 * np.cos(t), np.sin(2.0 * t)]), Limits())
+    tr, ref = PathTracker(prof), PathTracker(prof)
+    rng = np.random.default_rng(3)
+    for k in range(3000):
+        s_true = (k % 1500) / 1500.0 * prof.s_m[-1]
+        j = int(np.searchsorted(prof.s_m, s_true).clip(0, len(prof.s_m) - 1))
+        px, py = (prof.xy_m[j] + rng.normal(0.0, 0.05, 2)).tolist()
+        i, d = ref.i, ref._d2(ref.i, px, py)
+        while i + 1 < ref.n and ref._d2(i + 1, px, py) <= d:
+            i, d = i + 1, ref._d2(i + 1, px, py)
+        while i > 0 and ref._d2(i - 1, px, py) < d:
+            i, d = i - 1, ref._d2(i - 1, px, py)
+        ref.i = i
+        h = ref.h[i]
+        ex, ey = px - ref.x[i], py - ref.y[i]
+        along = ex * math.cos(h) + ey * math.sin(h)
+        s_m = min(max(i * ref.ds + along, 0.0), (ref.n - 1) * ref.ds)
+        want = (s_m, -ex * math.sin(h) + ey * math.cos(h), h, ref.k[i])
+        got = tr.locate(px, py)
+        assert got == want and tr.i == ref.i, (k, got, want)
