@@ -73,13 +73,17 @@ def guard_gap(ranges_m, arcs, mounts=None, leads_rad=None) -> float:
     ``leads_rad (8,)`` (nan: not known) and the ``mounts (8, 3)``, an echo known to come
     from that far off its sonar's axis lies there alone."""
     ahead = math.inf
+    # Python floats read once (every sweep: numpy's scalars cost more than the sums)
+    ranges = np.asarray(ranges_m, float).tolist()
+    leads = None if leads_rad is None else np.asarray(leads_rad, float).tolist()
+    rows = None if leads is None else np.asarray(mounts, float).tolist()
     for i, rays in arcs:
-        r = float(ranges_m[i])
+        r = ranges[i]
         if r < 0:
             continue
-        if leads_rad is not None and not math.isnan(leads_rad[i]):
-            mx, my, ma = (float(v) for v in mounts[i])
-            a = ma + float(leads_rad[i])
+        if leads is not None and not math.isnan(leads[i]):
+            mx, my, ma = rows[i]
+            a = ma + leads[i]
             rays = [(mx, my, math.cos(a), math.sin(a))]
         for mx, my, c, s_ in rays:
             hx, hy = mx + r * c, my + r * s_
@@ -178,8 +182,9 @@ class SonarGuard:
     def _remember(self, t_s: float, z: np.ndarray, pose) -> None:
         while self._mem and self._mem[0][0] < t_s - GUARD_MEMORY_S:
             self._mem.popleft()
+        zs = np.asarray(z, float).tolist()
         for i, _ in self.arcs:
-            r = float(z[i])
+            r = zs[i]
             if 0.0 < r < GUARD_MEMORY_M:  # the arc at range r, robot frame, kept in the world's
                 self._mem.append((t_s, to_world(pose, self._arc_o[i] + self._arc_u[i] * r)))
 
