@@ -5,7 +5,8 @@ arrays of rays x boxes make seconds to minutes of wall time on a SLAM map.
 
 Imported only when such a cast comes (numba's import is half a second, which a short
 run must not pay). The arithmetic is `raycast.cast_rays`'s, operation for operation
-(the rays' cosines and sines come from numpy, whose ``cos`` is not libm's), so the
+(the rays' cosines and sines come from numpy, whose ``cos`` need not be libm's: on
+AVX-512 machines numpy has its own; on AVX2 ones it calls libm's), so the
 ranges and faces are the same floats: `tests/test_localisation.py` checks them bit
 for bit against `cast_rays` over every box.
 """
