@@ -60,14 +60,11 @@ class Odometry:
         #: included (nominal radius) [m].
         self.left_m = self.right_m = 0.0
 
-    def ticks(self, phi_rad: float) -> int:
-        return math.floor(phi_rad * self.r / self.tick)
-
     def update(self, phi_l: float, phi_r: float, dth_gyro: float | None = None) -> tuple[float, float]:
         """Absolute wheel angles [rad] -> (distance, rotation) increments this update.
         With ``dth_gyro`` [rad] (the gyro's yaw rate times dt) the rotation comes from it
         instead of the wheel difference, which a wrong wheel radius or a slide corrupts."""
-        # `ticks`, written out: every physics step
+        # the encoders' counts: whole ticks of wheel travel
         tl, tr = math.floor(phi_l * self.r / self.tick), math.floor(phi_r * self.r / self.tick)
         if self._tl is None:
             self._tl, self._tr = tl, tr
@@ -270,7 +267,7 @@ class PIDController(_GhostFollower):
         s_r, ct, h, kappa = self.tracker.locate(x, y)
         g = self.ghost
         g.advance(dt, g.s_m - s_r)
-        e_psi = (h - th + math.pi) % (2.0 * math.pi) - math.pi  # `wrap`, written out: every physics step
+        e_psi = wrap(h - th)
         if self.prev_ct is None:
             self.prev_ct = ct
         rate = (ct - self.prev_ct) / dt

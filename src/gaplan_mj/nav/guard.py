@@ -70,19 +70,19 @@ def guard_arcs(mounts: np.ndarray, n: int = 7) -> list[tuple[int, list[tuple[flo
 def guard_gap(ranges_m, arcs, mounts=None, leads_rad=None) -> float:
     """How far ahead of the body's front [m] the nearest echo of the guard sonars may
     lie in the corridor it sweeps driving straight on (inf: nothing there). With
-    ``leads_rad (8,)`` (nan: not known) and the ``mounts (8, 3)``, an echo known to come
-    from that far off its sonar's axis lies there alone."""
+    ``leads_rad (8,)`` (nan: not known) and the ``mounts``, 8 rows ``(x [m], y [m],
+    heading [rad])`` of Python floats, an echo known to come from that far off its
+    sonar's axis lies there alone."""
     ahead = math.inf
     # Python floats read once (every sweep: numpy's scalars cost more than the sums)
     ranges = np.asarray(ranges_m, float).tolist()
     leads = None if leads_rad is None else np.asarray(leads_rad, float).tolist()
-    rows = None if leads is None else np.asarray(mounts, float).tolist()
     for i, rays in arcs:
         r = ranges[i]
         if r < 0:
             continue
         if leads is not None and not math.isnan(leads[i]):
-            mx, my, ma = rows[i]
+            mx, my, ma = mounts[i]
             a = ma + leads[i]
             rays = [(mx, my, math.cos(a), math.sin(a))]
         for mx, my, c, s_ in rays:
@@ -101,6 +101,7 @@ class SonarGuard:
     def __init__(self, sonar_mounts: np.ndarray, decel_mps2: float, replan_distance_m: float, wait_s: float = GUARD_STUCK_S):
         self.arcs = guard_arcs(sonar_mounts)
         self._mounts = np.asarray(sonar_mounts, float)
+        self._mount_rows = self._mounts.tolist()  # as `guard_gap` reads them, every sweep
         self.decel = decel_mps2
         self.replan_d = replan_distance_m
         self.wait_s = float(wait_s)
@@ -149,7 +150,7 @@ class SonarGuard:
                 keep = fresh if unmapped is None else fresh & np.asarray(unmapped, bool)
                 self._remember(t_s, np.where(keep, z, np.nan), pose)
             z = np.where(self._held > 0.0, np.maximum(self._held - abs(v_mps) * age, 0.01), self._held)
-        self.ahead_m = guard_gap(z, self.arcs, self._mounts, lead)
+        self.ahead_m = guard_gap(z, self.arcs, self._mount_rows, lead)
         self._z, self._z_lead = z, lead  # kept, not copied: read only until the next sweep
         if self._mem and pose is not None:
             self.ahead_m = min(self.ahead_m, self._remembered_gap(pose))
